@@ -1,0 +1,74 @@
+# Entry points: `make repro` (run the DVC pipeline on params.yaml) and `make test` (run the tests).
+# Both set up .venv first; re-running is cheap (a stamp file tracks pyproject.toml).
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+# Headless MuJoCo rendering through EGL (software llvmpipe when there is no GPU). The library never
+# sets this itself (STYLE rule 9); the entry points do.
+export MUJOCO_GL := egl
+
+VENV := .venv
+VPY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+# Python used to create the venv; override with `make venv PYTHON=/path/to/python3.11`.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3 2>/dev/null)
+TORCH := torch==2.13.0
+# Extra pip arguments for the torch step, e.g. TORCH_PIP_ARGS='--index-url https://download.pytorch.org/whl/cpu'
+# on a machine without the local CPU wheel (otherwise PyPI serves the multi-GB CUDA build).
+TORCH_PIP_ARGS ?=
+PYTEST_ARGS ?=
+# Stage commands in dvc.yaml call `python ...`: put the venv first on PATH so they get its interpreter.
+VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
+
+EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
+
+.PHONY: help venv check-egl repro test clean
+
+help:
+	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
+	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
+	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
+	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
+	@echo "make clean      remove Python caches (keeps .venv, data/, mlflow.db)"
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@if [ ! -x "$(VPY)" ]; then \
+	  if [ -z "$(PYTHON)" ]; then echo "error: no python3.11 or python3 on PATH" >&2; exit 1; fi; \
+	  if ! "$(PYTHON)" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then \
+	    echo "error: $(PYTHON) is Python $$("$(PYTHON)" -c 'import platform; print(platform.python_version())'); this project needs 3.11 (make venv PYTHON=/path/to/python3.11)" >&2; \
+	    exit 1; \
+	  fi; \
+	  echo "creating $(VENV) with $(PYTHON)"; \
+	  "$(PYTHON)" -m venv "$(VENV)"; \
+	fi
+	@if ! "$(VPY)" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then \
+	  echo "error: $(VENV) is not a Python 3.11 venv; remove it and re-run make venv" >&2; exit 1; \
+	fi
+# torch first and alone: resolved by another package it would pull a CUDA build.
+	"$(VPY)" -m pip install $(TORCH_PIP_ARGS) "$(TORCH)"
+	"$(VPY)" -m pip install -e '.[test]'
+	@touch "$@"
+
+check-egl: venv
+	@if ! "$(VPY)" -c "import mujoco; r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8); r.close()"; then \
+	  echo "" >&2; \
+	  echo "error: MuJoCo cannot render with MUJOCO_GL=egl. Install the EGL/GL libraries (Debian/Ubuntu):" >&2; \
+	  echo "  $(EGL_APT)" >&2; \
+	  exit 1; \
+	fi
+	@echo "EGL rendering ok"
+
+repro: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro
+
+# pytest's own exit code is make's: 1 on failures, 5 when no test was collected.
+test: venv check-egl
+	$(VENV_PATH) "$(VPY)" -m pytest -q $(PYTEST_ARGS)
+
+clean:
+	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -print0 | xargs -0 rm -rf
+	rm -rf .pytest_cache *.egg-info

@@ -1,0 +1,437 @@
+"""Typed, validated access to `params.yaml`: one frozen dataclass per section.
+
+The field docstrings below are the documentation of `params.yaml`. Stages load their section with
+`load_section(path, "calibrate")`; the library below them receives the dataclass and never reads YAML
+(STYLE rule 3). `dvc exp run -S calibrate.n_seeds=80` edits `params.yaml` itself, so overrides go
+through the same validation.
+
+Validation happens at load time and reports every problem of a section at once, each naming the dotted
+key, the offending value and what is allowed:
+
+    calibrate.n_seedz: unknown key (value 3); did you mean 'n_seeds'? Allowed keys: n_seeds, ...
+
+Supported field types: `int`, `float` (ints and numeric strings such as `1e-4`, which YAML 1.1 reads as
+a string, are converted), `bool`, `str`, `Literal[...]`, `X | None`, `list[X]`, `tuple[X, ...]`,
+`tuple[X, Y]`, `dict[str, X]` and nested dataclasses. Per-field constraints go in
+`field(metadata={...})`: `min`, `max` (inclusive), `choices` (a collection of allowed values) and
+`min_len`; for list, tuple and dict fields `min`, `max` and `choices` apply to every element (dict: every
+value) and `min_len` to the container.
+
+Adding a section: write a frozen dataclass with documented fields and decorate it with `@section("name")`.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import difflib
+import inspect
+import textwrap
+import types
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar, Union
+
+import yaml
+
+from ise.constants import TASKS
+
+__all__ = [
+    "SECTIONS",
+    "CalibrateParams",
+    "EnvsParams",
+    "ParamsError",
+    "field_docs",
+    "load_params",
+    "load_section",
+    "parse_section",
+    "read_yaml",
+    "section",
+]
+
+T = TypeVar("T")
+
+
+class ParamsError(ValueError):
+    """A params file or section is malformed: unknown section or key, wrong type, value out of range."""
+
+
+SECTIONS: dict[str, type] = {}
+"""Registry: params.yaml section name → its dataclass. Filled by `@section`."""
+
+
+def section(name: str) -> Callable[[type[T]], type[T]]:
+    """Class decorator registering a dataclass as the schema of params.yaml section `name`."""
+
+    def register(cls: type[T]) -> type[T]:
+        if not dataclasses.is_dataclass(cls):
+            raise TypeError(f"@section({name!r}) needs a dataclass, got {cls!r}")
+        if name in SECTIONS and SECTIONS[name] is not cls:
+            raise ValueError(f"params section {name!r} is already registered to {SECTIONS[name].__name__}")
+        SECTIONS[name] = cls
+        return cls
+
+    return register
+
+
+# --- sections --------------------------------------------------------------------------------------
+
+
+@section("envs")
+@dataclass(frozen=True)
+class EnvsParams:
+    """Simulation and rendering settings shared by every stage that runs the Meta-World tasks."""
+
+    image_size: int = field(default=128, metadata={"min": 32, "max": 512})
+    """Side of the square rendered RGB frames, in pixels."""
+    frame_stride: int = field(default=4, metadata={"min": 1})
+    """Keep every k-th environment step's frame in recorded rollouts (1 = every step)."""
+    max_steps: int = field(default=500, metadata={"min": 1})
+    """Horizon of one attempt, in environment steps (SPEC §3: 500)."""
+
+
+@section("calibrate")
+@dataclass(frozen=True)
+class CalibrateParams:
+    """Calibration sweep of the scripted policies: success with the correct guess, with random guesses,
+    and the band of guess errors that still succeeds (`reports/calibration/summary.json`)."""
+
+    n_seeds: int = field(default=40, metadata={"min": 1})
+    """Number of evaluation seeds (episodes) per task and swept setting."""
+    seed_start: int = field(default=100_000, metadata={"min": 0})
+    """First evaluation seed; seeds are `seed_start … seed_start + n_seeds − 1`, disjoint from the
+    seeds used for data collection."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks to calibrate, a subset of the five suite tasks."""
+    n_offsets: int = field(default=9, metadata={"min": 3})
+    """Number of guess errors swept per continuous task (push bar, pick bar), symmetric around 0."""
+    workers: int = field(default=2, metadata={"min": 1})
+    """Worker processes running episodes in parallel."""
+    brick_heights: int = field(default=17, metadata={"min": 2})
+    """Slide brick: number of push heights (`highest`) in the friction × height grid search."""
+    brick_frictions: int = field(default=9, metadata={"min": 1})
+    """Slide brick: number of ramp frictions in U(0.24, 0.40) in the friction × height grid search."""
+    mlflow_experiment: str = field(default="calibrate", metadata={"min_len": 1})
+    """MLflow experiment the calibration runs are logged to."""
+
+
+# --- loading ---------------------------------------------------------------------------------------
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys (plain PyYAML silently keeps the last one)."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ParamsError(f"duplicate key {key!r} at line {key_node.start_mark.line + 1}")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a params file into a plain dict (top level must be a mapping; an empty file is `{}`)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ParamsError(f"cannot read params file {path}: {e}") from e
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as e:
+        raise ParamsError(f"{path}: invalid YAML: {e}") from e
+    except ParamsError as e:
+        raise ParamsError(f"{path}: {e}") from e
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParamsError(f"{path}: top level must be a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def _check_sections(data: Mapping[str, Any], where: str) -> None:
+    unknown = [k for k in data if k not in SECTIONS]
+    if unknown:
+        lines = [_unknown_section(str(k)) for k in unknown]
+        raise ParamsError(f"{where}:\n  " + "\n  ".join(lines))
+
+
+def load_params(path: str | Path, section: str | None = None) -> Any:
+    """Load and validate a params file.
+
+    Args:
+        path: params YAML file (usually the repo's `params.yaml`, or `tests/params_smoke.yaml`).
+        section: if given, return only that section's dataclass (same as `load_section`).
+
+    Returns:
+        The section's dataclass if `section` is given, else a dict section name → dataclass for every
+        registered section (sections absent from the file take their defaults).
+
+    Raises:
+        ParamsError: unknown section or key, wrong type or out-of-range value anywhere in the file.
+    """
+    if section is not None:
+        return load_section(path, section)
+    data = read_yaml(path)
+    _check_sections(data, str(path))
+    out: dict[str, Any] = {}
+    errors: list[str] = []
+    for name in SECTIONS:
+        try:
+            out[name] = parse_section(name, data.get(name))
+        except ParamsError as e:
+            errors.append(str(e))
+    if errors:
+        raise ParamsError(f"{path}:\n  " + "\n  ".join("\n  ".join(e.splitlines()) for e in errors))
+    return out
+
+
+@typing.overload
+def load_section(path: str | Path, name: type[T]) -> T: ...
+@typing.overload
+def load_section(path: str | Path, name: str) -> Any: ...
+
+
+def load_section(path: str | Path, name: str | type) -> Any:
+    """Load one section of a params file into its dataclass.
+
+    Args:
+        path: params YAML file.
+        name: the section's name (a key of `SECTIONS`) or its registered dataclass; passing the class,
+            `load_section(path, CalibrateParams)`, gives type checkers the return type.
+
+    Every top-level name in the file must be a known section, so that a misspelt section is an error
+    rather than silently ignored; only section `name` is validated in depth.
+
+    Raises:
+        ParamsError: `name` is not a registered section, or the file or section is invalid.
+    """
+    if isinstance(name, type):
+        names = [k for k, cls in SECTIONS.items() if cls is name]
+        if not names:
+            raise ParamsError(f"{name.__name__} is not a registered params section; known: {', '.join(SECTIONS)}")
+        name = names[0]
+    if name not in SECTIONS:
+        raise ParamsError(_unknown_section(name))
+    data = read_yaml(path)
+    _check_sections(data, str(path))
+    try:
+        return parse_section(name, data.get(name))
+    except ParamsError as e:
+        raise ParamsError(f"{path}:\n  " + "\n  ".join(str(e).splitlines())) from None
+
+
+def parse_section(name: str, data: Mapping[str, Any] | None) -> Any:
+    """Validate the raw mapping of section `name` (None = all defaults) and build its dataclass."""
+    if name not in SECTIONS:
+        raise ParamsError(_unknown_section(name))
+    errors: list[str] = []
+    value = _build_dataclass(SECTIONS[name], {} if data is None else data, name, errors)
+    if errors:
+        raise ParamsError("\n".join(errors))
+    return value
+
+
+# --- validation ------------------------------------------------------------------------------------
+
+_MISSING = object()
+
+
+def _unknown_section(name: str) -> str:
+    return f"{name}: unknown section{_suggest(name, SECTIONS)}Known sections: {', '.join(SECTIONS)}"
+
+
+def _suggest(key: str, allowed: Any) -> str:
+    close = difflib.get_close_matches(key, [str(a) for a in allowed], n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}? " if close else ". "
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _got(value: Any) -> str:
+    return f"got {type(value).__name__} {_fmt(value)}"
+
+
+def _type_name(tp: Any) -> str:
+    if isinstance(tp, type):
+        return tp.__name__
+    return str(tp).replace("typing.", "")
+
+
+def _build_dataclass(cls: type, data: Any, path: str, errors: list[str]) -> Any:
+    if not isinstance(data, Mapping):
+        keys = ", ".join(f.name for f in dataclasses.fields(cls))
+        errors.append(f"{path}: expected a mapping of keys ({keys}), {_got(data)}")
+        return _MISSING
+    n_errors = len(errors)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints = typing.get_type_hints(cls)
+    for key in data:
+        if key not in fields:
+            errors.append(f"{path}.{key}: unknown key (value {_fmt(data[key])}){_suggest(str(key), fields)}"
+                          f"Allowed keys: {', '.join(fields)}")
+    kwargs: dict[str, Any] = {}
+    for fname, f in fields.items():
+        if fname not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                errors.append(f"{path}.{fname}: missing required key ({_type_name(hints[fname])})")
+            continue
+        value = _convert(hints[fname], data[fname], f"{path}.{fname}", dict(f.metadata), errors)
+        if value is not _MISSING:
+            kwargs[fname] = value
+    if len(errors) > n_errors:
+        return _MISSING
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as e:  # a __post_init__ cross-field check
+        errors.append(f"{path}: {e}")
+        return _MISSING
+
+
+def _convert(tp: Any, value: Any, path: str, meta: dict[str, Any], errors: list[str]) -> Any:
+    """Check `value` against type `tp` and constraints `meta`; return the converted value or _MISSING."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+
+    if origin in (Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            return _convert(options[0], value, path, meta, errors)
+        for option in options:  # first option that accepts the value
+            trial: list[str] = []
+            out = _convert(option, value, path, meta, trial)
+            if not trial:
+                return out
+        errors.append(f"{path}: expected {_type_name(tp)}, {_got(value)}")
+        return _MISSING
+
+    if origin is Literal:
+        if value in args and type(value) in {type(a) for a in args}:
+            return value
+        errors.append(f"{path}: {_fmt(value)} is not allowed{_suggest(str(value), args)}"
+                      f"Allowed: {', '.join(_fmt(a) for a in args)}")
+        return _MISSING
+
+    if origin in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            errors.append(f"{path}: expected a list ({_type_name(tp)}), {_got(value)}")
+            return _MISSING
+        if origin is tuple and args and args[-1] is not Ellipsis and len(args) != len(value):
+            errors.append(f"{path}: expected {len(args)} items ({_type_name(tp)}), "
+                          f"got {len(value)}: {_fmt(value)}")
+            return _MISSING
+        if not _check_len(value, path, meta, errors):
+            return _MISSING
+        if origin is list or (args and args[-1] is Ellipsis):
+            item_types = [args[0] if args else Any] * len(value)
+        else:
+            item_types = list(args) if args else [Any] * len(value)
+        n_errors = len(errors)
+        items = [_convert(t, v, f"{path}[{i}]", meta, errors)
+                 for i, (t, v) in enumerate(zip(item_types, value))]
+        if len(errors) > n_errors:
+            return _MISSING
+        return items if origin is list else tuple(items)
+
+    if origin is dict:
+        key_tp, val_tp = args if args else (Any, Any)
+        if not isinstance(value, Mapping):
+            errors.append(f"{path}: expected a mapping ({_type_name(tp)}), {_got(value)}")
+            return _MISSING
+        if not _check_len(value, path, meta, errors):
+            return _MISSING
+        n_errors = len(errors)
+        out = {}
+        for k, v in value.items():
+            ck = _convert(key_tp, k, f"{path}.{k}", {}, errors)
+            cv = _convert(val_tp, v, f"{path}.{k}", meta, errors)
+            out[ck] = cv
+        return _MISSING if len(errors) > n_errors else out
+
+    if dataclasses.is_dataclass(tp):
+        return _build_dataclass(tp, value, path, errors)
+
+    if tp is Any:
+        return value
+
+    if tp is bool:
+        if not isinstance(value, bool):
+            errors.append(f"{path}: expected bool (true/false), {_got(value)}")
+            return _MISSING
+        return _check_scalar(value, path, meta, errors)
+
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            errors.append(f"{path}: expected int, {_got(value)}")
+            return _MISSING
+        return _check_scalar(value, path, meta, errors)
+
+    if tp is float:
+        if isinstance(value, str):  # YAML 1.1 reads `1e-4` (no dot) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            errors.append(f"{path}: expected float, {_got(value)}")
+            return _MISSING
+        return _check_scalar(float(value), path, meta, errors)
+
+    if tp is str:
+        if not isinstance(value, str):
+            errors.append(f"{path}: expected str, {_got(value)}")
+            return _MISSING
+        if not _check_len(value, path, meta, errors):
+            return _MISSING
+        return _check_scalar(value, path, meta, errors)
+
+    raise TypeError(f"{path}: unsupported params field type {_type_name(tp)}")
+
+
+def _check_len(value: Any, path: str, meta: dict[str, Any], errors: list[str]) -> bool:
+    min_len = meta.get("min_len")
+    if min_len is not None and len(value) < min_len:
+        errors.append(f"{path}: {_fmt(value)} has length {len(value)}; allowed: length at least {min_len}")
+        return False
+    return True
+
+
+def _check_scalar(value: Any, path: str, meta: dict[str, Any], errors: list[str]) -> Any:
+    lo, hi, choices = meta.get("min"), meta.get("max"), meta.get("choices")
+    if choices is not None and value not in choices:
+        errors.append(f"{path}: {_fmt(value)} is not allowed{_suggest(str(value), choices)}"
+                      f"Allowed: {', '.join(_fmt(c) for c in choices)}")
+        return _MISSING
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and (lo is not None or hi is not None):
+        ok = (lo is None or value >= lo) and (hi is None or value <= hi)
+        if not ok:
+            bounds = f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+            kind = type(value).__name__
+            errors.append(f"{path}: {_fmt(value)} is out of range; allowed: {kind} in {bounds}")
+            return _MISSING
+    return value
+
+
+# --- documentation ---------------------------------------------------------------------------------
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """Attribute docstrings of a dataclass (the string literal right below each field), by field name."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = next(n for n in tree.body if isinstance(n, ast.ClassDef)).body
+    docs: dict[str, str] = {}
+    for node, nxt in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+                and isinstance(nxt.value.value, str)):
+            docs[node.target.id] = inspect.cleandoc(nxt.value.value)
+    return docs

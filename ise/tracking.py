@@ -1,0 +1,173 @@
+"""MLflow helpers: where the store lives, one context manager per run, flat metric logging.
+
+Default store (SPEC §7): sqlite `mlflow.db` at the repo root, artifacts under `mlartifacts/<experiment>`
+beside it; `$MLFLOW_TRACKING_URI` overrides the store. mlflow is imported inside the functions, so that
+`import ise.tracking` stays cheap.
+
+    with start_run("calibrate", run_name="push_bar", params={"calibrate": asdict(cfg)}):
+        log_metrics_flat({"push_bar": {"correct_guess_success": 0.95}})   # → "push_bar/correct_guess_success"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import os
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote, urlparse
+
+from ise.constants import DVC_FILE, MLFLOW_ARTIFACTS_DIR, MLFLOW_DB, MLFLOW_URI_ENV, PARAMS_FILE
+
+__all__ = [
+    "artifact_location",
+    "flatten",
+    "log_metrics_flat",
+    "repo_root",
+    "start_run",
+    "tracking_uri",
+]
+
+log = logging.getLogger(__name__)
+
+
+def repo_root(start: str | Path | None = None) -> Path:
+    """The nearest directory at or above `start` (default: cwd) holding `params.yaml` or `dvc.yaml`.
+
+    Falls back to `start` itself when no ancestor has either file.
+    """
+    here = Path.cwd() if start is None else Path(start)
+    here = here.resolve()
+    for d in (here, *here.parents):
+        if (d / PARAMS_FILE).is_file() or (d / DVC_FILE).is_file():
+            return d
+    return here
+
+
+def tracking_uri() -> str:
+    """`$MLFLOW_TRACKING_URI` if set, else `sqlite:///<repo_root>/mlflow.db` (an absolute path)."""
+    env = os.environ.get(MLFLOW_URI_ENV)
+    if env:
+        return env
+    return f"sqlite:///{(repo_root() / MLFLOW_DB).as_posix()}"
+
+
+def artifact_location(experiment: str, uri: str | None = None) -> str | None:
+    """Artifact location for a new experiment: `<dir of the sqlite db>/mlartifacts/<experiment>`.
+
+    With the default store that is `<repo_root>/mlartifacts/<experiment>`; a store that is not a local
+    sqlite file (an MLflow server) keeps its own default (None).
+    """
+    uri = tracking_uri() if uri is None else uri
+    parsed = urlparse(uri)
+    if parsed.scheme != "sqlite":
+        return None
+    db_path = unquote(parsed.path)
+    if db_path.startswith("//"):  # sqlite:////abs/path → path "//abs/path"
+        db_path = db_path[1:]
+    elif db_path.startswith("/"):  # sqlite:///rel/path → path "/rel/path", relative to cwd
+        db_path = db_path[1:]
+    if not db_path or db_path == ":memory:":
+        return None
+    db = Path(db_path).resolve()
+    return (db.parent / MLFLOW_ARTIFACTS_DIR / experiment).as_uri()
+
+
+def _quiet_mlflow_logs() -> None:
+    # The sqlite store runs alembic migrations on first use and logs every step at INFO.
+    for name in ("alembic", "alembic.runtime.migration", "mlflow.store.db.utils"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def flatten(data: Mapping[str, Any], sep: str = "/", prefix: str = "") -> dict[str, Any]:
+    """Flatten nested mappings (and dataclasses) into one level: `{"a": {"b": 1}}` → `{"a/b": 1}`."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{sep}{key}" if prefix else str(key)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            value = dataclasses.asdict(value)
+        if isinstance(value, Mapping):
+            out.update(flatten(value, sep=sep, prefix=name))
+        else:
+            out[name] = value
+    return out
+
+
+@contextmanager
+def start_run(
+    experiment: str,
+    run_name: str | None = None,
+    params: Mapping[str, Any] | None = None,
+    tags: Mapping[str, str] | None = None,
+) -> Iterator[Any]:
+    """Open an MLflow run in `experiment` (created on first use), log `params`, yield the active run.
+
+    Args:
+        experiment: experiment name; created with `artifact_location(experiment)` if it does not exist.
+        run_name: display name of the run.
+        params: run parameters; nested mappings and dataclasses are flattened with `.` so that keys read
+            like params.yaml paths (`{"calibrate": cfg}` → `calibrate.n_seeds`).
+        tags: run tags.
+
+    Yields:
+        The `mlflow.ActiveRun`; the run ends (FAILED if the block raised) when the block exits.
+    """
+    import mlflow
+    from mlflow.exceptions import MlflowException
+
+    _quiet_mlflow_logs()
+    uri = tracking_uri()
+    mlflow.set_tracking_uri(uri)
+    if mlflow.get_experiment_by_name(experiment) is None:
+        try:
+            mlflow.create_experiment(experiment, artifact_location=artifact_location(experiment, uri))
+        except MlflowException:  # another process created it meanwhile
+            if mlflow.get_experiment_by_name(experiment) is None:
+                raise
+    mlflow.set_experiment(experiment)
+    with mlflow.start_run(run_name=run_name, tags=dict(tags) if tags else None) as run:
+        if params:
+            mlflow.log_params(flatten(params, sep="."))
+        log.info("MLflow run %s (%s) in experiment %r at %s", run.info.run_id, run_name, experiment, uri)
+        yield run
+
+
+def log_metrics_flat(metrics: Mapping[str, Any], step: int | None = None, prefix: str = "") -> dict[str, float]:
+    """Log nested numeric metrics to the active run under flattened `a/b` keys.
+
+    Args:
+        metrics: numbers (bools count as 0/1), possibly nested in mappings; None values are skipped.
+        step: optional step index for every metric.
+        prefix: prepended to every key (`prefix/a/b`).
+
+    Returns:
+        The flat dict that was logged.
+
+    Raises:
+        TypeError: a value is neither a number, a bool, None nor a mapping (the error names its key).
+    """
+    import mlflow
+
+    flat: dict[str, float] = {}
+    for key, value in flatten(metrics, sep="/", prefix=prefix).items():
+        if value is None:
+            continue
+        if isinstance(value, bool) or isinstance(value, (int, float)) or _is_numpy_number(value):
+            flat[key] = float(value)
+        else:
+            raise TypeError(f"metric {key!r}: expected a number, got {type(value).__name__} {value!r}")
+    non_finite = [k for k, v in flat.items() if not math.isfinite(v)]
+    if non_finite:
+        log.warning("logging non-finite metrics: %s", ", ".join(non_finite))
+    if flat:
+        mlflow.log_metrics(flat, step=step)
+    return flat
+
+
+def _is_numpy_number(value: Any) -> bool:
+    # Avoid importing numpy: numpy scalars expose .item() and a numeric dtype kind.
+    kind = getattr(getattr(value, "dtype", None), "kind", None)
+    return kind in ("b", "i", "u", "f") and getattr(value, "shape", None) == ()

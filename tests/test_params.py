@@ -1,0 +1,203 @@
+"""ise.params: defaults load from the repo's params files; bad files fail with messages that say what is wrong."""
+
+from __future__ import annotations
+
+import dataclasses
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import pytest
+
+from ise import params as P
+from ise.constants import TASKS
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "params.yaml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_repo_params_yaml_holds_the_dataclass_defaults():
+    loaded = P.load_params(ROOT / "params.yaml")
+    assert set(loaded) == set(P.SECTIONS)
+    for name, cls in P.SECTIONS.items():
+        assert loaded[name] == cls(), f"params.yaml section {name!r} differs from the dataclass defaults"
+    assert loaded["calibrate"].tasks == list(TASKS)
+    assert loaded["envs"].image_size == 128
+
+
+def test_repo_params_yaml_has_every_registered_section_and_key():
+    raw = P.read_yaml(ROOT / "params.yaml")
+    for name, cls in P.SECTIONS.items():
+        assert set(raw[name]) == {f.name for f in dataclasses.fields(cls)}, name
+
+
+def test_smoke_params_are_tiny():
+    envs = P.load_section(ROOT / "tests" / "params_smoke.yaml", "envs")
+    cal = P.load_params(ROOT / "tests" / "params_smoke.yaml", section="calibrate")
+    assert envs.image_size == 64
+    assert P.load_section(ROOT / "tests" / "params_smoke.yaml", P.CalibrateParams) == cal
+    assert (cal.n_seeds, cal.n_offsets, cal.brick_heights, cal.brick_frictions, cal.workers) == (2, 3, 3, 2, 1)
+
+
+def test_every_field_has_a_docstring():
+    for name, cls in P.SECTIONS.items():
+        docs = P.field_docs(cls)
+        missing = [f.name for f in dataclasses.fields(cls) if not docs.get(f.name)]
+        assert not missing, f"section {name!r}: fields without a docstring: {missing}"
+
+
+def test_partial_section_keeps_defaults_and_sections_are_frozen(tmp_path):
+    cal = P.load_section(write(tmp_path, "calibrate:\n  n_seeds: 3\n"), "calibrate")
+    assert cal.n_seeds == 3 and cal.n_offsets == P.CalibrateParams().n_offsets
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cal.n_seeds = 4  # type: ignore[misc]
+
+
+def test_unknown_key_names_key_value_suggestion_and_allowed(tmp_path):
+    with pytest.raises(P.ParamsError) as e:
+        P.load_section(write(tmp_path, "calibrate:\n  n_seedz: 3\n"), "calibrate")
+    msg = str(e.value)
+    assert "calibrate.n_seedz" in msg
+    assert "value 3" in msg
+    assert "did you mean 'n_seeds'?" in msg
+    assert "seed_start" in msg and "brick_frictions" in msg  # lists the allowed keys
+
+
+def test_unknown_section_is_rejected_with_suggestion(tmp_path):
+    with pytest.raises(P.ParamsError, match=r"calibrat: unknown section; did you mean 'calibrate'\?"):
+        P.load_section(write(tmp_path, "calibrat:\n  n_seeds: 3\n"), "envs")
+    with pytest.raises(P.ParamsError, match="unknown section"):
+        P.load_params(write(tmp_path, "envs: {}\nbogus: {}\n"))
+    with pytest.raises(P.ParamsError, match=r"nope: unknown section.*Known sections: envs, calibrate"):
+        P.load_section(write(tmp_path, "envs: {}\n"), "nope")
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "expected"),
+    [
+        ("calibrate:\n  n_seeds: many\n", ["calibrate.n_seeds", "expected int", "'many'"]),
+        ("calibrate:\n  n_seeds: 2.5\n", ["calibrate.n_seeds", "expected int", "2.5"]),
+        ("calibrate:\n  n_seeds: true\n", ["calibrate.n_seeds", "expected int", "bool True"]),
+        ("calibrate:\n  tasks: push_bar\n", ["calibrate.tasks", "expected a list", "'push_bar'"]),
+        ("calibrate:\n  mlflow_experiment: 3\n", ["calibrate.mlflow_experiment", "expected str", "3"]),
+        ("calibrate: [1, 2]\n", ["calibrate", "expected a mapping", "[1, 2]"]),
+    ],
+)
+def test_bad_type_names_key_value_and_expected_type(tmp_path, yaml_text, expected):
+    with pytest.raises(P.ParamsError) as e:
+        P.load_section(write(tmp_path, yaml_text), "calibrate")
+    for part in expected:
+        assert part in str(e.value)
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "expected"),
+    [
+        ("envs:\n  image_size: 16\n", ["envs.image_size", "16", "out of range", "[32, 512]"]),
+        ("envs:\n  image_size: 1024\n", ["envs.image_size", "1024", "[32, 512]"]),
+        ("envs:\n  frame_stride: 0\n", ["envs.frame_stride", "0", "[1, inf]"]),
+    ],
+)
+def test_out_of_range_names_key_value_and_bounds(tmp_path, yaml_text, expected):
+    with pytest.raises(P.ParamsError) as e:
+        P.load_section(write(tmp_path, yaml_text), "envs")
+    for part in expected:
+        assert part in str(e.value)
+
+
+def test_bad_choice_in_list_names_index_value_suggestion_and_choices(tmp_path):
+    with pytest.raises(P.ParamsError) as e:
+        P.load_section(write(tmp_path, "calibrate:\n  tasks: [push_bar, pushbar]\n"), "calibrate")
+    msg = str(e.value)
+    assert "calibrate.tasks[1]" in msg and "'pushbar'" in msg
+    assert "did you mean 'push_bar'?" in msg
+    assert all(repr(t) in msg for t in TASKS)
+    with pytest.raises(P.ParamsError, match=r"calibrate.tasks: \[\] has length 0"):
+        P.load_section(write(tmp_path, "calibrate:\n  tasks: []\n"), "calibrate")
+
+
+def test_all_errors_of_a_section_are_reported_at_once(tmp_path):
+    with pytest.raises(P.ParamsError) as e:
+        P.load_params(write(tmp_path, "envs:\n  image_size: 8\ncalibrate:\n  workers: 0\n  n_offsets: 1\n"))
+    msg = str(e.value)
+    assert "envs.image_size" in msg and "calibrate.workers" in msg and "calibrate.n_offsets" in msg
+
+
+def test_duplicate_key_and_non_mapping_file_are_rejected(tmp_path):
+    with pytest.raises(P.ParamsError, match="duplicate key 'n_seeds'"):
+        P.load_section(write(tmp_path, "calibrate:\n  n_seeds: 1\n  n_seeds: 2\n"), "calibrate")
+    with pytest.raises(P.ParamsError, match="top level must be a mapping"):
+        P.load_params(write(tmp_path, "- 1\n- 2\n"))
+    with pytest.raises(P.ParamsError, match="cannot read params file"):
+        P.load_params(tmp_path / "missing.yaml")
+
+
+# A throw-away schema exercising the remaining field types, without registering it.
+@dataclass(frozen=True)
+class _Inner:
+    lr: float = 1e-3
+    """Learning rate."""
+
+
+@dataclass(frozen=True)
+class _Rich:
+    mode: Literal["plan", "identify"] = "plan"
+    """Mode."""
+    weights: dict[str, float] = field(default_factory=dict, metadata={"min": 0.0})
+    """Non-negative weights."""
+    size: tuple[int, int] = (32, 32)
+    """Height, width."""
+    mults: tuple[int, ...] = (1, 2)
+    """Channel multipliers."""
+    inner: _Inner = field(default_factory=_Inner)
+    """Nested section."""
+    seed: int | None = None
+    """Optional seed."""
+    flag: bool = False
+    """A switch."""
+
+
+@pytest.fixture()
+def rich(monkeypatch):
+    monkeypatch.setitem(P.SECTIONS, "rich", _Rich)
+    return "rich"
+
+
+def test_rich_types_convert(rich):
+    got = P.parse_section(rich, {
+        "mode": "identify", "weights": {"a": 1, "b": 0.5}, "size": [64, 48], "mults": [1, 2, 3],
+        "inner": {"lr": "1e-4"}, "seed": None, "flag": True,
+    })
+    assert got == _Rich(mode="identify", weights={"a": 1.0, "b": 0.5}, size=(64, 48), mults=(1, 2, 3),
+                        inner=_Inner(lr=1e-4), seed=None, flag=True)
+    assert isinstance(got.weights["a"], float) and isinstance(got.size, tuple)
+    assert P.parse_section(rich, {"seed": 7}).seed == 7
+
+
+@pytest.mark.parametrize(
+    ("data", "expected"),
+    [
+        ({"mode": "plans"}, ["rich.mode", "'plans'", "did you mean 'plan'?", "Allowed: 'plan', 'identify'"]),
+        ({"weights": {"a": -1}}, ["rich.weights.a", "-1.0", "out of range"]),
+        ({"size": [1, 2, 3]}, ["rich.size", "expected 2 items", "[1, 2, 3]"]),
+        ({"inner": {"lr": "fast"}}, ["rich.inner.lr", "expected float", "'fast'"]),
+        ({"inner": {"lrr": 1}}, ["rich.inner.lrr", "did you mean 'lr'?"]),
+        ({"seed": "x"}, ["rich.seed", "'x'"]),
+        ({"flag": 1}, ["rich.flag", "expected bool", "int 1"]),
+    ],
+)
+def test_rich_types_reject(rich, data, expected):
+    with pytest.raises(P.ParamsError) as e:
+        P.parse_section(rich, data)
+    for part in expected:
+        assert part in str(e.value)
+
+
+def test_params_error_is_a_value_error():
+    assert issubclass(P.ParamsError, ValueError)
