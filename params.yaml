@@ -11,8 +11,12 @@ calibrate:
   n_seeds: 40           # evaluation seeds per task and swept setting
   seed_start: 100000    # first evaluation seed (disjoint from collection seeds)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
-  n_offsets: 9          # guess errors swept per continuous task (>= 3)
+  n_offsets: 11         # guess errors swept per continuous task (>= 3; 0 is always included)
+  max_error:            # half-width of that sweep, in the guess's unit (m)
+    push_bar: 0.05
+    pick_bar: 0.125
+    slide_brick: 0.025
   workers: 2            # parallel worker processes
-  brick_heights: 17     # slide brick: push heights in the friction x height grid
-  brick_frictions: 9    # slide brick: ramp frictions in the friction x height grid
+  brick_heights: 25     # slide brick: push heights in the coarse friction x height re-check grid
+  brick_frictions: 9    # slide brick: ramp frictions in that grid
   mlflow_experiment: calibrate

@@ -105,14 +105,20 @@ class CalibrateParams:
     seeds used for data collection."""
     tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
     """Tasks to calibrate, a subset of the five suite tasks."""
-    n_offsets: int = field(default=9, metadata={"min": 3})
-    """Number of guess errors swept per continuous task (push bar, pick bar), symmetric around 0."""
+    n_offsets: int = field(default=11, metadata={"min": 3})
+    """Number of guess errors swept per continuous task, symmetric around 0 (0 is always added)."""
+    max_error: dict[str, float] = field(
+        default_factory=lambda: {"push_bar": 0.05, "pick_bar": 0.125, "slide_brick": 0.025},
+        metadata={"min": 0.0},
+    )
+    """Half-width of the guess-error sweep per continuous task, in the guess's unit (m)."""
     workers: int = field(default=2, metadata={"min": 1})
     """Worker processes running episodes in parallel."""
-    brick_heights: int = field(default=17, metadata={"min": 2})
-    """Slide brick: number of push heights (`highest`) in the friction × height grid search."""
+    brick_heights: int = field(default=25, metadata={"min": 2})
+    """Slide brick: push heights in the coarse friction × height grid that re-checks the push-height
+    table (`ise/envs/brick_heights.json`)."""
     brick_frictions: int = field(default=9, metadata={"min": 1})
-    """Slide brick: number of ramp frictions in U(0.24, 0.40) in the friction × height grid search."""
+    """Slide brick: ramp frictions, spread over U(0.24, 0.40), in that coarse grid."""
     mlflow_experiment: str = field(default="calibrate", metadata={"min_len": 1})
     """MLflow experiment the calibration runs are logged to."""
 

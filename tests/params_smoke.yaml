@@ -11,6 +11,10 @@ calibrate:
   seed_start: 100000
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_offsets: 3
+  max_error:
+    push_bar: 0.05
+    pick_bar: 0.125
+    slide_brick: 0.025
   workers: 1
   brick_heights: 3
   brick_frictions: 2

@@ -1,0 +1,68 @@
+"""Benchmark the suite: milliseconds per env step and per rendered 128² frame, per task.
+
+Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json
+
+Step time is measured with the scripted correct-guess policy running (physics + policy), frame time
+as RGB renders of the same states (the SPEC §3 fast recipe); depth and segmentation are reported too.
+The machine is shared and noisy: medians over repeats, not a timed test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from ise.constants import TASKS
+from ise.envs import make_env, make_policy, oracle_guess
+from ise.envs.calibration import eval_hidden
+
+
+def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
+    env = make_env(task, image_size=size)
+    step_ms, rgb_ms, depth_ms, seg_ms = [], [], [], []
+    for r in range(repeats):
+        theta = eval_hidden(task, 900_000 + r)
+        env.reset(seed=900_000 + r, options={"hidden": theta})
+        policy = make_policy(task, oracle_guess(task, theta))
+        env.render()  # first render creates the GL context: not timed
+        t0 = time.perf_counter()
+        n = 0
+        for n in range(1, steps + 1):
+            env.step(policy(env))
+            if env.curr_path_length >= env.max_path_length:
+                break
+        step_ms.append(1e3 * (time.perf_counter() - t0) / n)
+        for fn, acc in ((env.render, rgb_ms), (env.render_depth, depth_ms), (lambda: env.render_segmentation("object"), seg_ms)):
+            t0 = time.perf_counter()
+            for _ in range(20):
+                fn()
+            acc.append(1e3 * (time.perf_counter() - t0) / 20)
+    env.close()
+    med = lambda xs: round(statistics.median(xs), 3)  # noqa: E731
+    return {"ms_per_step": med(step_ms), "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
+            "ms_per_segmentation": med(seg_ms), "image_size": size}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("reports/bench/envs.json"))
+    parser.add_argument("--size", type=int, default=128)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args(argv)
+    result = {t: bench_task(t, args.size, args.steps, args.repeats) for t in TASKS}
+    result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version()}
+    for t in TASKS:
+        print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_frame']:6.2f} ms/frame "
+              f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f})")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

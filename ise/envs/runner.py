@@ -1,0 +1,60 @@
+"""Running one attempt: the scripted guess-conditioned policy in a reset env, with recorded frames."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Rollout:
+    """One executed attempt.
+
+    Attributes:
+        success: the task's success condition held before the horizon ended.
+        length: env steps taken (the episode stops at the first success).
+        frames: (T, H, W, 3) uint8: the first frame, every k-th step, and the last frame.
+        frame_steps: (T,) the env step each frame was rendered after (0 = the reset state).
+    """
+
+    success: bool
+    length: int
+    frames: np.ndarray
+    frame_steps: np.ndarray
+
+
+def rollout(env, guess, *, frame_stride: int = 4, render: bool = True, policy=None) -> Rollout:
+    """Run the task's scripted policy for ``guess`` from the env's current (freshly reset) state.
+
+    Args:
+        env: an env from :func:`ise.envs.make_env`, reset with the seed and θ of the attempt.
+        guess: the policy parameter (a float for continuous tasks, a mode name for discrete ones).
+        frame_stride: keep the frame after every ``frame_stride``-th step (plus the first and last).
+        render: record frames (False: success and length only, for fast sweeps).
+        policy: a policy object to run instead of the task's scripted one (same call signature).
+    """
+    from ise.envs import make_policy
+
+    if frame_stride < 1:
+        raise ValueError(f"frame_stride must be >= 1, got {frame_stride}")
+    if env.curr_path_length != 0:
+        raise RuntimeError("rollout needs a freshly reset env: call env.reset(seed=..., options=...) first")
+    policy = make_policy(env.TASK, guess) if policy is None else policy
+    frames, steps = ([env.render()], [0]) if render else ([], [])
+    success, t = False, 0
+    for t in range(1, env.max_path_length + 1):
+        _, _, _, _, info = env.step(policy(env))
+        success = bool(info["success"])
+        if render and (t % frame_stride == 0 or success or t == env.max_path_length):
+            frames.append(env.render())
+            steps.append(t)
+        if success:
+            break
+    shape = (0, env.image_size, env.image_size, 3)
+    return Rollout(
+        success=success,
+        length=t,
+        frames=np.stack(frames) if frames else np.zeros(shape, np.uint8),
+        frame_steps=np.asarray(steps, dtype=np.int32),
+    )
