@@ -24,13 +24,14 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro test clean
+.PHONY: help venv check-egl repro test bench clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
 	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
+	@echo "make bench      run the benchmarks (writes reports/bench/*.json)"
 	@echo "make clean      remove Python caches (keeps .venv, data/, mlflow.db)"
 
 venv: $(STAMP)
@@ -68,6 +69,9 @@ repro: venv check-egl
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.
 test: venv check-egl
 	$(VENV_PATH) "$(VPY)" -m pytest -q $(PYTEST_ARGS)
+
+bench: venv check-egl
+	$(VENV_PATH) "$(VPY)" benchmarks/envs.py --out reports/bench/envs.json
 
 clean:
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -print0 | xargs -0 rm -rf

@@ -8,7 +8,7 @@ envs:
   max_steps: 500        # horizon of one attempt, env steps
 
 calibrate:
-  n_seeds: 40           # evaluation seeds per task and swept setting
+  n_seeds: 100          # evaluation seeds per task and swept setting
   seed_start: 100000    # first evaluation seed (disjoint from collection seeds)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_offsets: 11         # guess errors swept per continuous task (>= 3; 0 is always included)

@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
 from pathlib import Path
 
-from ise.constants import TASKS
-from ise.envs import make_env, make_policy, oracle_guess
-from ise.envs.calibration import eval_hidden
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from ise.constants import TASKS  # noqa: E402
+from ise.envs import make_env, make_policy, oracle_guess  # noqa: E402
+from ise.envs.calibration import eval_hidden  # noqa: E402
 
 
 def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
@@ -41,10 +44,31 @@ def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
             for _ in range(20):
                 fn()
             acc.append(1e3 * (time.perf_counter() - t0) / 20)
+    default_ms = _default_render_ms(env, size)
     env.close()
     med = lambda xs: round(statistics.median(xs), 3)  # noqa: E731
     return {"ms_per_step": med(step_ms), "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
-            "ms_per_segmentation": med(seg_ms), "image_size": size}
+            "ms_per_segmentation": med(seg_ms), "ms_per_frame_mujoco_defaults": round(default_ms, 3),
+            "image_size": size}
+
+
+def _default_render_ms(env, size: int) -> float:
+    """The same frame with MuJoCo's default settings (4× multisampling, shadows, reflections)."""
+    import mujoco
+
+    env.model.vis.quality.offsamples = 4  # the value basic_scene.xml asks for
+    renderer = mujoco.Renderer(env.model, size, size)
+    try:
+        renderer.update_scene(env.data, camera="ise_cam")
+        renderer.render()
+        t0 = time.perf_counter()
+        for _ in range(10):
+            renderer.update_scene(env.data, camera="ise_cam")
+            renderer.render()
+        return 1e3 * (time.perf_counter() - t0) / 10
+    finally:
+        renderer.close()
+        env.model.vis.quality.offsamples = 0
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -58,7 +82,8 @@ def main(argv: list[str] | None = None) -> None:
     result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version()}
     for t in TASKS:
         print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_frame']:6.2f} ms/frame "
-              f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f})")
+              f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f}; "
+              f"MuJoCo defaults {result[t]['ms_per_frame_mujoco_defaults']:.1f} ms/frame)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     print(f"wrote {args.out}")

@@ -98,7 +98,7 @@ class CalibrateParams:
     """Calibration sweep of the scripted policies: success with the correct guess, with random guesses,
     and the band of guess errors that still succeeds (`reports/calibration/summary.json`)."""
 
-    n_seeds: int = field(default=40, metadata={"min": 1})
+    n_seeds: int = field(default=100, metadata={"min": 1})
     """Number of evaluation seeds (episodes) per task and swept setting."""
     seed_start: int = field(default=100_000, metadata={"min": 0})
     """First evaluation seed; seeds are `seed_start … seed_start + n_seeds − 1`, disjoint from the

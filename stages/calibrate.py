@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -30,6 +31,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--out", default="reports/calibration")
     args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering in this process and its workers
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     p = load_section(args.params, "calibrate")
     log.info("params: %s", asdict(p))

@@ -51,16 +51,19 @@ class PushBarEnv(_BarEnv):
 
     TASK = "push_bar"
     XML_VARS = {"MASS": "5.0", "FRICTION": "1.0", "GOAL_GROUP": "1"}
-    LAYOUT_LOW = (-0.1, 0.60, -0.1)  # bar centre x, y; goal x
-    LAYOUT_HIGH = (0.1, 0.70, 0.1)
-    GOAL_Y = 0.85
+    # bar centre x, y (REFERENCE A§1.1); goal x relative to the bar's visible centre. The reference drew
+    # the goal x independently in [-0.1, 0.1]; with the hidden COM up to 0.16 m off-centre that asks for
+    # pushes up to 55° off the pusher's face normal, which no pusher executes reliably.
+    LAYOUT_LOW = (-0.1, 0.60, -0.05)
+    LAYOUT_HIGH = (0.1, 0.70, 0.05)
+    GOAL_Y = 0.88
     SUCCESS_RADIUS = 0.05
     goal = np.array([0.0, GOAL_Y, 0.02])
 
     def _place_objects(self, layout: np.ndarray) -> None:
         super()._place_objects(layout)
-        self.goal = np.array([layout[2], self.GOAL_Y, 0.02])
-        self.model.body_pos[self.body_id("goal")] = [layout[2], self.GOAL_Y, 0.0]
+        self.goal = np.array([layout[0] + layout[2], self.GOAL_Y, 0.02])
+        self.model.body_pos[self.body_id("goal")] = [self.goal[0], self.GOAL_Y, 0.0]
 
     def _visible_objects(self) -> dict[str, np.ndarray]:
         state = super()._visible_objects()

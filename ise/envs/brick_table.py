@@ -4,8 +4,8 @@ The right height depends on friction through the physics of the slide back (stop
 d = g·Δh / a with a = g(θ cos α − sin α)), the brick's overshoot after the hand retreats and the
 controller's timing, so it is measured rather than derived: a friction × height sweep of the scripted
 policy (the reference code did the same by grid search, REFERENCE A§3). For every friction of the
-sweep the success band of heights is found (the longest run of heights that succeed on at least half
-the seeds); its centre is the correct guess there, and :func:`push_height` interpolates linearly
+sweep the success band of heights is found (the longest run of heights that succeed on at least 3 of 4
+seeds); its centre is the correct guess there, and :func:`push_height` interpolates linearly
 between frictions.
 
 Regenerate the committed table (about 5 minutes on 2 cores)::
@@ -50,12 +50,18 @@ def push_height(friction: float) -> float:
 
 
 def sweep(
-    frictions: list[float], heights: list[float], n_seeds: int, workers: int = 1, seed0: int = SWEEP_SEED0
+    frictions: list[float],
+    heights: list[float],
+    n_seeds: int,
+    workers: int = 1,
+    seed0: int = SWEEP_SEED0,
+    threshold: float = 0.75,
 ) -> dict:
     """Success rate for every (friction, height) over ``n_seeds`` seeds, and each friction's band.
 
-    Returns a JSON-ready dict: ``frictions``, ``heights``, ``success`` (len(frictions) × len(heights)
-    rates), and per friction ``bands`` ([lo, hi] of the success band, or None) and ``centres``.
+    A height belongs to the band when at least ``threshold`` of the seeds succeed there; the band is
+    the longest run of such heights. Returns a JSON-ready dict: ``frictions``, ``heights``, ``success``
+    (len(frictions) × len(heights) rates), and per friction ``bands`` ([lo, hi], or None) and ``centres``.
     """
     attempts = [
         Attempt("slide_brick", seed0 + s, mu, h) for mu in frictions for h in heights for s in range(n_seeds)
@@ -65,7 +71,7 @@ def sweep(
     rate = ok.mean(axis=2)
     bands, centres = [], []
     for row in rate:
-        runs = contiguous_runs(row >= 0.5)
+        runs = contiguous_runs(row >= threshold - 1e-9)
         if not runs:
             bands.append(None)
             centres.append(None)
@@ -77,6 +83,7 @@ def sweep(
         "frictions": list(frictions),
         "heights": list(heights),
         "n_seeds": n_seeds,
+        "threshold": threshold,
         "success": rate.round(4).tolist(),
         "bands": bands,
         "centres": centres,
@@ -86,7 +93,7 @@ def sweep(
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--write", action="store_true", help=f"write {TABLE_PATH.name}")
-    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--step", type=float, default=0.001, help="height step (m)")
     args = parser.parse_args(argv)

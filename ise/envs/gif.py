@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 from pathlib import Path
 
 log = logging.getLogger(__name__)
@@ -31,6 +32,7 @@ def parse_value(task: str, text: str, what: str):
 
 
 def main(argv: list[str] | None = None) -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")  # an entry point: headless rendering unless told otherwise
     from ise.envs import make_env, oracle_guess, rollout
 
     parser = argparse.ArgumentParser(description="Render one scripted episode to a GIF.")
