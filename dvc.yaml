@@ -31,3 +31,40 @@ stages:
           cache: false
       - reports/calibration/slide_brick_grid.png:
           cache: false
+  collect:
+    cmd: python stages/collect.py --params params.yaml --out data/raw --report reports/collect/summary.json
+    deps:
+      - stages/collect.py
+      - ise/data
+      - ise/envs
+      - ise/params.py
+      - ise/constants.py
+    params:
+      - collect
+      - envs.image_size
+    outs:
+      # persist: dvc must not delete the shards before rerunning, so an interrupted collection resumes
+      - data/raw:
+          persist: true
+    metrics:
+      - reports/collect/summary.json:
+          cache: false
+  encode:
+    cmd: python stages/encode.py --params params.yaml --raw data/raw --out data/embeddings --report reports/encode/retrieval.json
+    deps:
+      - stages/encode.py
+      - data/raw
+      - ise/data
+      - ise/encoders
+      - ise/envs
+      - ise/eval
+      - ise/planning
+      - ise/params.py
+      - ise/tracking.py
+    params:
+      - encode
+    outs:
+      - data/embeddings
+    metrics:
+      - reports/encode/retrieval.json:
+          cache: false

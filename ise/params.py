@@ -41,6 +41,8 @@ from ise.constants import TASKS
 __all__ = [
     "SECTIONS",
     "CalibrateParams",
+    "CollectParams",
+    "EncodeParams",
     "EnvsParams",
     "ParamsError",
     "field_docs",
@@ -121,6 +123,67 @@ class CalibrateParams:
     """Slide brick: ramp frictions, spread over U(0.24, 0.40), in that coarse grid."""
     mlflow_experiment: str = field(default="calibrate", metadata={"min_len": 1})
     """MLflow experiment the calibration runs are logged to."""
+
+
+@section("collect")
+@dataclass(frozen=True)
+class CollectParams:
+    """Scripted data collection into `data/raw/<task>/*.tar` and `data/raw/index.parquet` (SPEC §3)."""
+
+    preset: Literal["default", "paper", "paper28"] = "default"
+    """Objects and failures per object for every task (`ise/data/collect.py` PRESETS): `paper` is the
+    paper's counts (6000/250, 6000/250, 1560/130, 20/20, 20/20 failed/successful), `paper28` its 28 %
+    variant, `default` sized to collect all five tasks in ≤ 15 minutes on 2 cores."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks to collect."""
+    objects: dict[str, int] = field(default_factory=dict, metadata={"min": 1})
+    """Per-task override of the preset's number of objects (empty: the preset's)."""
+    failures: dict[str, int] = field(default_factory=dict, metadata={"min": 0})
+    """Per-task override of the preset's wrong-guess attempts per object."""
+    n_frames: int = field(default=16, metadata={"min": 2, "max": 500})
+    """Frames stored per episode, evenly spaced over it, first and last included."""
+    objects_per_shard: int = field(default=10, metadata={"min": 1})
+    """Objects per WebDataset shard (a shard is also the unit of parallel work)."""
+    val_fraction: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
+    """Share of objects (by object ID) in the validation split."""
+    test_fraction: float = field(default=0.1, metadata={"min": 0.0, "max": 0.5})
+    """Share of objects (by object ID) in the test split."""
+    split_seed: int = field(default=0, metadata={"min": 0})
+    """Seed of the object-ID permutation that assigns splits."""
+    workers: int = field(default=2, metadata={"min": 1})
+    """Worker processes rendering shards in parallel."""
+
+
+@section("encode")
+@dataclass(frozen=True)
+class EncodeParams:
+    """Video features, per-task PCA and canonical embeddings (`data/embeddings/<encoder>/<task>.npz`),
+    and the retrieval-quality report (`reports/encode/retrieval.json`)."""
+
+    encoder: Literal["pixels", "dinov2", "clip", "r3m"] = "pixels"
+    """Context encoder E: `pixels` (offline default, downsampled frames, no weights), `dinov2`, `clip`
+    or `r3m` (need weights, see `weights`)."""
+    weights: str | None = None
+    """Local weights: a `save_pretrained` directory or HF hub id (dinov2, clip; cached copies are used
+    offline), or the R3M `model.pt` path. None: the encoder's default hub id (dinov2, clip)."""
+    allow_download: bool = False
+    """Let transformers download missing weights (needs internet); off: only local files are used."""
+    n_frames: int = field(default=8, metadata={"min": 2})
+    """F: frames uniformly subsampled from each video, first and last included (SPEC §2: 8)."""
+    pca_dim: int = field(default=32, metadata={"min": 1})
+    """PCA dimension per task (the paper: 32), fitted on the training videos."""
+    batch_size: int = field(default=64, metadata={"min": 1})
+    """Frames per encoder forward pass."""
+    device: str = "cpu"
+    """Torch device for the neural encoders."""
+    tau: float = field(default=0.1, metadata={"min": 1e-6})
+    """Retrieval temperature τ in p_i ∝ exp(−d_i/τ) (the headline retrieval figure)."""
+    tau_sweep: list[float] = field(default_factory=lambda: [0.01, 0.03, 0.1, 0.3, 1.0], metadata={"min": 1e-6})
+    """Further τ values reported, to show what τ does (small: nearest entry; large: uniform)."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks to encode."""
+    mlflow_experiment: str = field(default="encode", metadata={"min_len": 1})
+    """MLflow experiment of the retrieval-quality run."""
 
 
 # --- loading ---------------------------------------------------------------------------------------

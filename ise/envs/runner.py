@@ -24,7 +24,9 @@ class Rollout:
     frame_steps: np.ndarray
 
 
-def rollout(env, guess, *, frame_stride: int = 4, render: bool = True, policy=None) -> Rollout:
+def rollout(
+    env, guess, *, frame_stride: int = 4, render: bool = True, n_frames: int | None = None, policy=None
+) -> Rollout:
     """Run the task's scripted policy for ``guess`` from the env's current (freshly reset) state.
 
     Args:
@@ -32,8 +34,13 @@ def rollout(env, guess, *, frame_stride: int = 4, render: bool = True, policy=No
         guess: the policy parameter (a float for continuous tasks, a mode name for discrete ones).
         frame_stride: keep the frame after every ``frame_stride``-th step (plus the first and last).
         render: record frames (False: success and length only, for fast sweeps).
+        n_frames: instead of every k-th step, return exactly ``n_frames`` frames evenly spaced over
+            the episode, first (reset state) and last included. The simulator state is recorded every
+            step and only the chosen steps are rendered afterwards (a render costs ~25 steps).
         policy: a policy object to run instead of the task's scripted one (same call signature).
     """
+    if n_frames is not None:
+        return _rollout_even(env, guess, n_frames, policy)
     from ise.envs import make_policy
 
     if frame_stride < 1:
@@ -58,3 +65,48 @@ def rollout(env, guess, *, frame_stride: int = 4, render: bool = True, policy=No
         frames=np.stack(frames) if frames else np.zeros(shape, np.uint8),
         frame_steps=np.asarray(steps, dtype=np.int32),
     )
+
+
+def _snapshot(env) -> tuple[np.ndarray, ...]:
+    d = env.data
+    return d.qpos.copy(), d.qvel.copy(), d.mocap_pos.copy(), d.mocap_quat.copy()
+
+
+def _restore(env, snap) -> None:
+    import mujoco
+
+    d = env.data
+    d.qpos[:], d.qvel[:], d.mocap_pos[:], d.mocap_quat[:] = snap
+    mujoco.mj_forward(env.model, d)
+
+
+def even_steps(length: int, n_frames: int) -> np.ndarray:
+    """``n_frames`` step indices evenly spaced over [0, length], both ends included."""
+    return np.rint(np.linspace(0, length, n_frames)).astype(np.int32)
+
+
+def _rollout_even(env, guess, n_frames: int, policy) -> Rollout:
+    from ise.envs import make_policy
+
+    if n_frames < 2:
+        raise ValueError(f"n_frames must be >= 2 (first and last frame), got {n_frames}")
+    if env.curr_path_length != 0:
+        raise RuntimeError("rollout needs a freshly reset env: call env.reset(seed=..., options=...) first")
+    policy = make_policy(env.TASK, guess) if policy is None else policy
+    snaps = [_snapshot(env)]
+    success, t = False, 0
+    for t in range(1, env.max_path_length + 1):
+        _, _, _, _, info = env.step(policy(env))
+        snaps.append(_snapshot(env))
+        success = bool(info["success"])
+        if success:
+            break
+    steps = even_steps(t, n_frames)
+    frames = []
+    for s in steps:
+        # Kinematics are a function of qpos (and mocap) alone, so restoring the recorded state and
+        # running mj_forward reproduces exactly the pose that was simulated at that step.
+        _restore(env, snaps[s])
+        frames.append(env.render())
+    _restore(env, snaps[-1])
+    return Rollout(success=success, length=t, frames=np.stack(frames), frame_steps=steps)

@@ -177,3 +177,16 @@ def test_bad_reset_option_and_guess(envs):
     env.step(np.zeros(4))
     with pytest.raises(RuntimeError, match="freshly reset"):
         rollout(env, 0.0)
+
+
+def test_even_frames_rerendered_from_recorded_states_match_live_renders(envs):
+    """rollout(n_frames=T) renders recorded states afterwards: identical to rendering while running."""
+    env = envs["slide_brick"]
+    env.reset(seed=9, options={"hidden": 0.3})
+    live = rollout(env, 0.16, frame_stride=1)
+    env.reset(seed=9, options={"hidden": 0.3})
+    even = rollout(env, 0.16, n_frames=6)
+    assert even.length == live.length and even.success == live.success
+    assert even.frame_steps[0] == 0 and even.frame_steps[-1] == live.length and len(even.frames) == 6
+    for frame, step in zip(even.frames, even.frame_steps):
+        assert np.array_equal(frame, live.frames[step]), f"frame at step {step} differs"

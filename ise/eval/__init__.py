@@ -1,0 +1,1 @@
+"""Evaluation: metrics (SPEC §5), trials, tracking and tables."""

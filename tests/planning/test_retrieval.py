@@ -1,0 +1,61 @@
+"""Retrieval formula p_i ∝ exp(−d_i/τ) and the retrieval-quality metric."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ise.eval.metrics import retrieval_quality
+from ise.planning.retrieval import distances, retrieval_probs, sample_entries
+
+
+def test_distances_match_definitions():
+    q = np.array([[1.0, 0.0]])
+    db = np.array([[1.0, 0.0], [0.0, 2.0], [-3.0, 0.0]])
+    assert np.allclose(distances(q, db, "cosine"), [[0.0, 1.0, 2.0]])
+    assert np.allclose(distances(q, db, "l2"), [[0.0, np.sqrt(5), 4.0]])
+    with pytest.raises(ValueError, match="unknown distance"):
+        distances(q, db, "dot")
+
+
+def test_probs_follow_the_paper_formula_and_tau_limits():
+    q = np.array([[0.0, 0.0]])
+    db = np.array([[0.1, 0.0], [0.3, 0.0], [1.0, 0.0]])
+    d = np.array([0.1, 0.3, 1.0])
+    p = retrieval_probs(q, db, 0.2, "l2")[0]
+    ref = np.exp(-d / 0.2) / np.exp(-d / 0.2).sum()
+    assert np.allclose(p, ref)
+    assert retrieval_probs(q, db, 1e-4, "l2")[0].argmax() == 0 and retrieval_probs(q, db, 1e-4, "l2")[0, 0] > 0.999
+    assert np.allclose(retrieval_probs(q, db, 1e4, "l2")[0], 1 / 3, atol=1e-3)
+    with pytest.raises(ValueError, match="tau must be > 0"):
+        retrieval_probs(q, db, 0.0, "l2")
+
+
+def test_sampling_follows_probs():
+    p = np.array([[0.8, 0.2, 0.0]])
+    idx = sample_entries(p, 4000, np.random.default_rng(0))
+    assert idx.shape == (1, 4000) and not (idx == 2).any()
+    assert abs((idx == 0).mean() - 0.8) < 0.03
+
+
+def _emb(hidden_db, hidden_q, feats_db, feats_q):
+    n, m = len(hidden_db), len(hidden_q)
+    return {
+        "split": np.array(["train"] * n + ["val"] * m),
+        "success": np.zeros(n + m, bool),
+        "hidden": np.array([repr(float(h)) if not isinstance(h, str) else h for h in list(hidden_db) + list(hidden_q)]),
+        "pca": np.array(list(feats_db) + list(feats_q), float),
+        "distance": np.array("l2"),
+    }
+
+
+def test_retrieval_quality_beats_random_when_features_carry_theta():
+    th = np.linspace(-0.18, 0.18, 9)
+    emb = _emb(th, [0.0, 0.09], [[t, 0] for t in th], [[0.0, 0], [0.09, 0]])
+    q = retrieval_quality(emb, [0.01, 100.0], continuous=True)
+    assert q["nearest"] == pytest.approx(0.0, abs=1e-9)
+    assert q["by_tau"]["0.01"]["expected"] < 0.01 < q["random"]
+    assert q["by_tau"]["100"]["expected"] == pytest.approx(q["random"], rel=0.01)
+    disc = _emb(["lift", "slide"] * 3, ["lift"], [[0, 0], [1, 0]] * 3, [[0.1, 0]])
+    d = retrieval_quality(disc, [0.01], continuous=False)
+    assert d["random"] == 0.5 and d["nearest"] == 1.0

@@ -1,0 +1,55 @@
+"""Smoke test: collect then encode, end to end on tiny params, as subprocesses (real shards, real MLflow)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+TASKS = ["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet"]
+
+pytestmark = [pytest.mark.slow, pytest.mark.sim]
+
+
+def _run(args, tmp_path, check=True):
+    env = {**os.environ, "MUJOCO_GL": "egl", "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path}/mlflow.db"}
+    return subprocess.run([sys.executable, *args], cwd=ROOT, env=env, check=check, timeout=900,
+                          capture_output=not check, text=True)
+
+
+def test_collect_then_encode(tmp_path):
+    raw, emb = tmp_path / "raw", tmp_path / "emb"
+    _run(["stages/collect.py", "--params", "tests/params_smoke.yaml", "--out", str(raw),
+          "--report", str(tmp_path / "collect.json")], tmp_path)
+    summary = json.loads((tmp_path / "collect.json").read_text())
+    assert summary["episodes"] == 3 * 4 * 3 + 2 * 4 * 2
+    assert summary["bytes_per_episode"] > 1000 and summary["episodes_per_s"] > 0
+    for task in TASKS:
+        assert sorted(p.name for p in (raw / task).glob("*.tar")) == [f"{task}-00000.tar", f"{task}-00001.tar"]
+    # a second run finds every shard complete and collects nothing
+    _run(["stages/collect.py", "--params", "tests/params_smoke.yaml", "--out", str(raw),
+          "--report", str(tmp_path / "collect2.json")], tmp_path)
+    assert json.loads((tmp_path / "collect2.json").read_text())["episodes_collected"] == 0
+
+    _run(["stages/encode.py", "--params", "tests/params_smoke.yaml", "--raw", str(raw), "--out", str(emb),
+          "--report", str(tmp_path / "retrieval.json")], tmp_path)
+    report = json.loads((tmp_path / "retrieval.json").read_text())
+    assert set(report) == set(TASKS)
+    assert {"retrieval_error", "random_error"} <= set(report["push_bar"])
+    assert {"exact_match", "random_match"} <= set(report["open_box"])
+    with np.load(emb / "pixels" / "push_bar.npz") as z:
+        assert z["raw"].shape == (12, 8 * 768) and z["pca"].shape[0] == 12
+        assert len(z["object_ids"]) <= 4 and z["canonical"].shape[1] == 8 * 768
+
+    # a corrupt shard: encode fails naming the shard and the command that regenerates it
+    shard = raw / "open_box" / "open_box-00001.tar"
+    shard.write_bytes(shard.read_bytes()[:500])
+    proc = _run(["stages/encode.py", "--params", "tests/params_smoke.yaml", "--raw", str(raw), "--out", str(emb),
+                 "--report", str(tmp_path / "r2.json")], tmp_path, check=False)
+    assert proc.returncode != 0 and "open_box-00001.tar" in proc.stderr and "dvc repro collect" in proc.stderr
