@@ -72,6 +72,7 @@ test: venv check-egl
 
 bench: venv check-egl
 	$(VENV_PATH) "$(VPY)" benchmarks/envs.py --out reports/bench/envs.json
+	$(VENV_PATH) "$(VPY)" benchmarks/model.py --out reports/bench/model.json
 
 clean:
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -print0 | xargs -0 rm -rf

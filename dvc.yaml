@@ -68,3 +68,24 @@ stages:
     metrics:
       - reports/encode/retrieval.json:
           cache: false
+  train:
+    cmd: python stages/train.py --params params.yaml --raw data/raw --embeddings data/embeddings --out data/models --metrics reports/train/metrics.json
+    deps:
+      - stages/train.py
+      - data/raw
+      - data/embeddings
+      - ise/models
+      - ise/data
+      - ise/encoders
+      - ise/eval
+      - ise/params.py
+      - ise/tracking.py
+    params:
+      - train
+    outs:
+      # persist: an interrupted run resumes from data/models/video/last.ckpt
+      - data/models:
+          persist: true
+    metrics:
+      - reports/train/metrics.json:
+          cache: false

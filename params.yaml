@@ -45,3 +45,54 @@ encode:
   tau_sweep: [0.01, 0.03, 0.1, 0.3, 1.0]
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   mlflow_experiment: encode
+
+train:
+  preset: default       # default (CPU, <= 30 min) | paper (SPEC 4: base 128, batch 128, 12k steps)
+  encoder: pixels       # whose canonical embeddings condition the model
+  resolution: 32        # diffusion resolution (upsampled to 128 by the super-resolution model)
+  base_channels: null   # null: the preset's value
+  channel_mult: null
+  num_res_blocks: null
+  attention_levels: null
+  batch_size: null
+  max_steps: null
+  lr: 1.0e-4
+  ema_decay: 0.995
+  p_drop_state: 0.5     # embedding -> null token with this probability in training
+  p_drop_mode: 0.5      # mode -> null mode with this probability
+  num_timesteps: 100
+  sampling_steps: 25    # DDIM steps
+  min_snr_gamma: 5.0
+  guidance_scale: 0.0   # classifier-free guidance over the embedding; 0 = off
+  precision: auto       # auto: bf16 on GPU / AMX CPUs, else fp32
+  accelerator: auto
+  devices: auto
+  strategy: auto        # e.g. ddp with devices: 8 for multi-GPU
+  num_nodes: 1
+  val_every_n_steps: 300
+  sample_every_n_steps: 600
+  checkpoint_every_n_steps: 100
+  sr_steps: 300         # upsampler steps
+  sr_batch_size: 4
+  sr_base_channels: 32
+  num_workers: 0
+  seed: 0
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  mlflow_experiment: train
+
+action:
+  flow: dis             # dense flow refining each tracked body: dis | farneback (OpenCV, training-free)
+  dis_preset: medium    # ultrafast | fast | medium
+  upsample: 2           # grayscale frames enlarged x2 before the flow
+  search_radius: 128    # px: masked template search before the flow (0 = plain flow)
+  motion_cost: 0.3      # template search: cost of moving, kappa*(d/size)^2
+  crop_margin: 6        # px around the body that the refining flow sees
+  n_points: 300         # points sampled in the first-frame mask (AVDC: 500)
+  erode: 1              # px eroded off the mask before sampling
+  ransac_threshold: 1.0 # px, 2D similarity RANSAC
+  ransac_iters: 100
+  translation_prior: 20.0  # lambda of the rigid fit's translation prior (px per m)
+  seed: 0
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  max_per_task: 240     # measurement: videos per task and split group (train fit / val+test report)
+  degrade_size: 32      # measurement: frames down to 32^2 and back, the generator's resolution

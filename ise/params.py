@@ -40,9 +40,11 @@ from ise.constants import TASKS
 
 __all__ = [
     "SECTIONS",
+    "ActionParams",
     "CalibrateParams",
     "CollectParams",
     "EncodeParams",
+    "TrainParams",
     "EnvsParams",
     "ParamsError",
     "field_docs",
@@ -184,6 +186,123 @@ class EncodeParams:
     """Tasks to encode."""
     mlflow_experiment: str = field(default="encode", metadata={"min_len": 1})
     """MLflow experiment of the retrieval-quality run."""
+
+
+@section("train")
+@dataclass(frozen=True)
+class TrainParams:
+    """The shared planner / identification video diffusion model and its upsampler (SPEC §4), trained
+    with Lightning into `data/models/`. Size fields left `null` take the preset's value."""
+
+    preset: Literal["default", "paper"] = "default"
+    """`default`: a 6.8M-parameter 3-level U-Net, batch 16, 1200 steps (≤ 30 min on a 2-core AMX CPU);
+    `paper`: base 128, mult (1, 2, 3, 4), 2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
+    encoder: str = "pixels"
+    """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""
+    resolution: int = field(default=32, metadata={"min": 8})
+    """Diffusion resolution (SPEC §4: 32²; the upsampler brings plans to 128²)."""
+    base_channels: int | None = field(default=None, metadata={"min": 4})
+    """U-Net base channels (preset: 32 / 128)."""
+    channel_mult: list[int] | None = field(default=None, metadata={"min": 1})
+    """Channel multiplier per level (preset: [1, 2, 2] / [1, 2, 3, 4])."""
+    num_res_blocks: int | None = field(default=None, metadata={"min": 1})
+    """Residual blocks per level (preset: 1 / 2)."""
+    attention_levels: list[int] | None = field(default=None, metadata={"min": 0})
+    """Levels (0 = full resolution) with spatial attention (preset: [2] / [1, 2, 3])."""
+    batch_size: int | None = field(default=None, metadata={"min": 1})
+    """Clips per step (preset: 16 / 128)."""
+    max_steps: int | None = field(default=None, metadata={"min": 1})
+    """Optimiser steps (preset: 1200 / 12000)."""
+    lr: float = field(default=1e-4, metadata={"min": 0.0})
+    """Adam learning rate (paper: 1e-4)."""
+    ema_decay: float = field(default=0.995, metadata={"min": 0.0, "max": 1.0})
+    """EMA decay per step; EMA weights are used for sampling and val/loss."""
+    p_drop_state: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    """Probability of replacing the state embedding by the null token in training."""
+    p_drop_mode: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    """Probability of replacing the mode token by the null mode in training."""
+    num_timesteps: int = field(default=100, metadata={"min": 2})
+    """Diffusion training timesteps (paper: 100)."""
+    sampling_steps: int = field(default=25, metadata={"min": 1})
+    """DDIM sampling steps (paper: 25)."""
+    min_snr_gamma: float = field(default=5.0, metadata={"min": 0.0})
+    """γ of the min-SNR loss weight (paper: 5)."""
+    guidance_scale: float = field(default=0.0, metadata={"min": 0.0})
+    """Classifier-free guidance over the state embedding; 0 = off (the paper's default)."""
+    precision: Literal["auto", "bf16-mixed", "32-true", "16-mixed"] = "auto"
+    """`auto`: bf16 autocast on GPUs and on CPUs with AMX-BF16, fp32 elsewhere."""
+    accelerator: str = "auto"
+    """Lightning accelerator (`auto`, `cpu`, `gpu`)."""
+    devices: str = "auto"
+    """Lightning devices (`auto`, a count such as `8`, or a list such as `0,1`)."""
+    strategy: str = "auto"
+    """Lightning strategy (`auto`, `ddp`, ...)."""
+    num_nodes: int = field(default=1, metadata={"min": 1})
+    """Lightning nodes for multi-node DDP."""
+    val_every_n_steps: int = field(default=300, metadata={"min": 1})
+    """Compute val/loss every N steps."""
+    sample_every_n_steps: int = field(default=600, metadata={"min": 1})
+    """Log sample GIFs (conditioned and null embedding) every N steps."""
+    checkpoint_every_n_steps: int = field(default=100, metadata={"min": 1})
+    """Write `last.ckpt` every N steps (an interrupted run resumes from it)."""
+    sr_steps: int = field(default=300, metadata={"min": 0})
+    """Training steps of the 32² → 128² upsampler (0: skip)."""
+    sr_batch_size: int = field(default=4, metadata={"min": 1})
+    """Clips per upsampler step."""
+    sr_base_channels: int = field(default=32, metadata={"min": 4})
+    """Upsampler width."""
+    num_workers: int = field(default=0, metadata={"min": 0})
+    """DataLoader workers (the clips are in memory: 0 is fastest on 2 cores)."""
+    seed: int = field(default=0, metadata={"min": 0})
+    """Seed of initialisation, data order, dropout and the metric samples."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks the shared model is trained on."""
+    mlflow_experiment: str = field(default="train", metadata={"min_len": 1})
+    """MLflow experiment of the training run."""
+
+
+@section("action")
+@dataclass(frozen=True)
+class ActionParams:
+    """Action Module (SPEC §2 step 3): plan video → tracked body → 3D subgoals → the task's policy
+    parameter (`ise/action/`), and its measurement on ground-truth videos (`reports/action/decoding.json`)."""
+
+    flow: Literal["dis", "farneback"] = "dis"
+    """Dense optical flow that refines each tracked body's motion between consecutive plan frames:
+    OpenCV DIS or Farneback (training-free)."""
+    dis_preset: Literal["ultrafast", "fast", "medium"] = "medium"
+    """DIS preset (ignored by Farneback)."""
+    upsample: int = field(default=2, metadata={"min": 1, "max": 4})
+    """Integer factor the grayscale frames are enlarged by before the flow."""
+    search_radius: int = field(default=128, metadata={"min": 0})
+    """Pixels (at the plan's resolution) a body's masked template is searched within in the next frame
+    before the flow refines it; 0 = plain flow (loses bodies that move further than their size)."""
+    motion_cost: float = field(default=0.3, metadata={"min": 0.0})
+    """κ of the template search: added cost κ·(displacement / image side)², a weak preference for the
+    smaller of two similar matches."""
+    crop_margin: int = field(default=6, metadata={"min": 1})
+    """Pixels around a tracked body that the refining flow sees."""
+    n_points: int = field(default=300, metadata={"min": 8})
+    """Points sampled in a body's first-frame mask and tracked (AVDC: 500 at 480×640)."""
+    erode: int = field(default=1, metadata={"min": 0, "max": 5})
+    """Pixels the mask is eroded by before sampling (boundary pixels mix depths)."""
+    ransac_threshold: float = field(default=1.0, metadata={"min": 0.05})
+    """RANSAC inlier threshold of the 2D similarity, in pixels at the plan's resolution."""
+    ransac_iters: int = field(default=100, metadata={"min": 1})
+    """RANSAC minimal samples tried per frame pair (AVDC: 100)."""
+    translation_prior: float = field(default=20.0, metadata={"min": 0.0})
+    """λ of the rigid fit's translation prior λ²‖t‖² (px² per m²): resolves the depth ambiguity of
+    small bodies towards the least motion."""
+    seed: int = field(default=0, metadata={"min": 0})
+    """Seed of the point sampling and RANSAC (decoding is deterministic given it)."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks measured by `stages/action.py`."""
+    max_per_task: int = field(default=240, metadata={"min": 1})
+    """Measurement: at most this many dataset videos per task and split group (fit: train; report:
+    val + test), drawn at random; tasks with fewer use all."""
+    degrade_size: int = field(default=32, metadata={"min": 8})
+    """Measurement: side the ground-truth frames are downsampled to (area) and upsampled back from
+    (bicubic), to mimic the video generator's resolution."""
 
 
 # --- loading ---------------------------------------------------------------------------------------

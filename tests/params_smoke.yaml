@@ -44,3 +44,54 @@ encode:
   tau_sweep: [0.1, 1.0]
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   mlflow_experiment: encode-smoke
+
+train:
+  preset: default
+  encoder: pixels
+  resolution: 16
+  base_channels: 8
+  channel_mult: [1, 2]
+  num_res_blocks: 1
+  attention_levels: [1]
+  batch_size: 4
+  max_steps: 6
+  lr: 1.0e-4
+  ema_decay: 0.995
+  p_drop_state: 0.5
+  p_drop_mode: 0.5
+  num_timesteps: 100
+  sampling_steps: 3
+  min_snr_gamma: 5.0
+  guidance_scale: 0.0
+  precision: auto
+  accelerator: cpu
+  devices: auto
+  strategy: auto
+  num_nodes: 1
+  val_every_n_steps: 3
+  sample_every_n_steps: 3
+  checkpoint_every_n_steps: 2
+  sr_steps: 2
+  sr_batch_size: 2
+  sr_base_channels: 8
+  num_workers: 0
+  seed: 0
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  mlflow_experiment: train-smoke
+
+action:
+  flow: dis
+  dis_preset: medium
+  upsample: 2
+  search_radius: 128
+  motion_cost: 0.3
+  crop_margin: 6
+  n_points: 100
+  erode: 1
+  ransac_threshold: 1.0
+  ransac_iters: 50
+  translation_prior: 20.0
+  seed: 0
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  max_per_task: 2
+  degrade_size: 32

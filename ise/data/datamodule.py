@@ -1,0 +1,126 @@
+"""Lightning data for the video model: 8-frame clips at the diffusion resolution, with conditioning.
+
+Each episode of the WebDataset shards (read and validated through the index) becomes one clip:
+frames subsampled to 8 (first + 7 future; ``ise.encoders.subsample_indices``), area-downsampled to
+``resolution``², kept in memory as uint8 (the default data is ~90 MB at 32²). Per clip: the task id,
+the object's canonical embedding (``data/embeddings/<encoder>/<task>.npz``; objects without a
+successful video have none) and the success flag, from which the module draws the mode token.
+
+Batch layout: ``video`` float (b, 8, 3, r, r) in [−1, 1]; ``task`` (b,) long; ``state`` (b, D) float;
+``has_state`` (b,) bool; ``success`` (b,) bool.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ise.constants import TASKS
+
+
+def resize_video(frames: np.ndarray, size: int) -> np.ndarray:
+    """uint8 (T, H, W, 3) → (T, size, size, 3) with area averaging (cv2.INTER_AREA)."""
+    import cv2
+
+    if frames.shape[1] == size and frames.shape[2] == size:
+        return frames
+    return np.stack([cv2.resize(f, (size, size), interpolation=cv2.INTER_AREA) for f in frames])
+
+
+def to_model(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """uint8 (..., T, H, W, 3) → float (..., T, 3, H, W) in [−1, 1]."""
+    x = torch.as_tensor(np.asarray(frames))
+    return x.movedim(-1, -3).float().div(127.5).sub(1.0)
+
+
+def to_uint8(video: torch.Tensor) -> np.ndarray:
+    """float (..., T, 3, H, W) in [−1, 1] → uint8 (..., T, H, W, 3)."""
+    return ((video.float().clamp(-1, 1) + 1) * 127.5).round().byte().movedim(-3, -1).cpu().numpy()
+
+
+class ClipSet(torch.utils.data.Dataset):
+    """In-memory clips of one split."""
+
+    def __init__(self, videos: np.ndarray, task: np.ndarray, state_idx: np.ndarray, states: np.ndarray,
+                 success: np.ndarray, keys: list[str], object_id: np.ndarray):
+        self.videos, self.task, self.state_idx, self.states = videos, task, state_idx, states
+        self.success, self.keys, self.object_id = success, keys, object_id
+
+    def __len__(self) -> int:
+        return len(self.videos)
+
+    def __getitem__(self, i: int) -> dict:
+        j = int(self.state_idx[i])
+        return {
+            "video": to_model(self.videos[i]),
+            "task": torch.tensor(int(self.task[i])),
+            "state": torch.from_numpy(self.states[max(j, 0)]),
+            "has_state": torch.tensor(j >= 0),
+            "success": torch.tensor(bool(self.success[i])),
+        }
+
+
+def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str], resolution: int,
+               n_frames: int = 8, keep_full: bool = False) -> tuple[ClipSet, np.ndarray | None]:
+    """Clips of ``split`` for ``tasks``; with ``keep_full`` also the 8 subsampled frames at full size."""
+    from ise.data.embeddings import load_embeddings
+    from ise.data.index import load_frames, read_index
+    from ise.encoders import subsample_indices
+
+    splits = [split] if isinstance(split, str) else list(split)
+    index = read_index(Path(raw) / "index.parquet")
+    rows = index[index["task"].isin(tasks) & index["split"].isin(splits)].reset_index(drop=True)
+    if rows.empty:
+        raise ValueError(f"no episodes of {tasks} in split {splits} of {raw}/index.parquet")
+    states, state_of = [], {}
+    for task in tasks:
+        emb = load_embeddings(Path(emb_dir) / f"{task}.npz")
+        for obj, vec in zip(emb["object_ids"], emb["canonical"]):
+            state_of[(task, int(obj))] = len(states)
+            states.append(vec)
+    dims = {v.shape[0] for v in states}
+    if len(dims) != 1:
+        raise ValueError(f"canonical embeddings of {tasks} have different sizes {sorted(dims)}")
+    frames = load_frames(rows, Path(raw))
+    videos, full = [], []
+    for key in rows["key"]:
+        f = frames.pop(key)
+        f = f[subsample_indices(len(f), n_frames)]
+        videos.append(resize_video(f, resolution))
+        if keep_full:
+            full.append(f)
+    clips = ClipSet(
+        videos=np.stack(videos),
+        task=np.array([TASKS.index(t) for t in rows["task"]], dtype=np.int64),
+        state_idx=np.array([state_of.get((t, int(o)), -1) for t, o in zip(rows["task"], rows["object_id"])]),
+        states=np.stack(states).astype(np.float32),
+        success=rows["success"].to_numpy(bool),
+        keys=list(rows["key"]),
+        object_id=rows["object_id"].to_numpy(),
+    )
+    return clips, (np.stack(full) if keep_full else None)
+
+
+def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
+                    num_workers: int = 0, seed: int = 0):
+    """A LightningDataModule with the train split for fitting and the val split for val/loss."""
+    import lightning as L
+
+    class VideoDataModule(L.LightningDataModule):
+        def setup(self, stage: str | None = None) -> None:
+            if not hasattr(self, "train_set"):
+                self.train_set, _ = load_clips(raw, emb_dir, "train", tasks, resolution)
+                self.val_set, _ = load_clips(raw, emb_dir, "val", tasks, resolution)
+
+        def train_dataloader(self):
+            g = torch.Generator().manual_seed(seed)
+            return torch.utils.data.DataLoader(self.train_set, batch_size=batch_size, shuffle=True, drop_last=True,
+                                               num_workers=num_workers, generator=g, persistent_workers=num_workers > 0)
+
+        def val_dataloader(self):
+            return torch.utils.data.DataLoader(self.val_set, batch_size=batch_size, shuffle=False,
+                                               num_workers=num_workers)
+
+    return VideoDataModule()

@@ -1,0 +1,119 @@
+"""Lightning modules: the video diffusion model (optimiser, EMA, mode/embedding dropout) and the upsampler.
+
+Training targets (SPEC §2): *planning* (mode = plan) learns from successful videos, *identification*
+(mode = identify) from all videos of an object, failures included; both conditioned on the object's
+canonical embedding. A success video is drawn as a planning sample or an identification sample with
+probability ½ each; failures are identification samples. Then, independently, the embedding is
+replaced by the learned null token with probability ``p_drop_state`` and the mode by the null mode with
+``p_drop_mode`` (½ each in the reference), which is what classifier-free guidance needs.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+
+from ise.models import MODE_IDENTIFY, MODE_NULL, MODE_PLAN
+from ise.models.diffusion import VideoDiffusion
+from ise.models.unet import UNetConfig, VideoUNet
+from ise.models.upsampler import Upsampler
+
+
+class VideoDiffusionModule(L.LightningModule):
+    def __init__(self, unet: dict, lr: float = 1e-4, ema_decay: float = 0.995, p_drop_state: float = 0.5,
+                 p_drop_mode: float = 0.5, num_timesteps: int = 100, sampling_steps: int = 25,
+                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0):
+        super().__init__()
+        self.save_hyperparameters()
+        self.net = VideoUNet(UNetConfig(**unet))
+        self.ema = copy.deepcopy(self.net).requires_grad_(False)
+        self.diffusion = VideoDiffusion(num_timesteps, sampling_steps, min_snr_gamma)
+        self.recent_losses: list[float] = []  # the last 50 training losses, for the final train/loss
+
+    # ------------------------------------------------------------------ training
+    def _modes(self, success: torch.Tensor) -> torch.Tensor:
+        plan = success & (torch.rand(success.shape, device=success.device) < 0.5)
+        mode = torch.where(plan, MODE_PLAN, MODE_IDENTIFY)
+        drop = torch.rand(success.shape, device=success.device) < self.hparams.p_drop_mode
+        return torch.where(drop, MODE_NULL, mode).long()
+
+    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
+        video = batch["video"]
+        first, x0 = video[:, 0], video[:, 1:]
+        mode = self._modes(batch["success"])
+        keep = batch["has_state"] & (torch.rand(video.shape[0], device=video.device) >= self.hparams.p_drop_state)
+
+        def model_fn(x, t):
+            return self.net(x, first, t, batch["task"], batch["state"], keep, mode)
+
+        loss = self.diffusion.loss(model_fn, x0).mean()
+        self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=False)
+        self.recent_losses = (self.recent_losses + [float(loss.detach())])[-50:]
+        return loss
+
+    @torch.no_grad()
+    def on_train_batch_end(self, outputs, batch, batch_idx) -> None:
+        step = self.global_step
+        decay = min(self.hparams.ema_decay, (1 + step) / (10 + step))
+        # (callers on CPU should torch.set_flush_denormal(True): see ise.models.run)
+        torch._foreach_lerp_(list(self.ema.parameters()), [p.detach() for p in self.net.parameters()], 1 - decay)
+
+    def validation_step(self, batch: dict, batch_idx: int) -> None:
+        """val/loss with the EMA net, fixed noise and timesteps per batch (comparable across runs)."""
+        video = batch["video"]
+        first, x0 = video[:, 0], video[:, 1:]
+        g = torch.Generator(device="cpu").manual_seed(10_000 + batch_idx)
+        t = torch.randint(0, self.diffusion.num_timesteps, (video.shape[0],), generator=g).to(video.device)
+        noise = torch.randn(x0.shape, generator=g).to(video.device)
+        mode = torch.where(batch["success"], MODE_PLAN, MODE_IDENTIFY).long()
+
+        def model_fn(x, tt):
+            return self.ema(x, first, tt, batch["task"], batch["state"], batch["has_state"], mode)
+
+        self.log("val/loss", self.diffusion.loss(model_fn, x0, t, noise).mean(), prog_bar=True,
+                 batch_size=video.shape[0])
+
+    def configure_optimizers(self):
+        return torch.optim.Adam(self.net.parameters(), lr=self.hparams.lr, betas=(0.9, 0.99))
+
+    # ------------------------------------------------------------------ sampling
+    @torch.no_grad()
+    def sample(self, first: torch.Tensor, task: torch.Tensor, state: torch.Tensor | None = None,
+               state_mask: torch.Tensor | None = None, mode: int = MODE_PLAN,
+               generator: torch.Generator | None = None, guidance_scale: float | None = None,
+               use_ema: bool = True) -> torch.Tensor:
+        """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w)."""
+        net = self.ema if use_ema else self.net
+        b = first.shape[0]
+        modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
+        scale = self.hparams.guidance_scale if guidance_scale is None else guidance_scale
+
+        def cond(x, t):
+            return net(x, first, t, task, state, state_mask, modes)
+
+        def null(x, t):
+            return net(x, first, t, task, None, None, modes)
+
+        shape = (b, net.cfg.frames, net.cfg.channels, *first.shape[-2:])
+        return self.diffusion.sample(cond, shape, generator, first.device, null, scale)
+
+
+class UpsamplerModule(L.LightningModule):
+    """Trains the 32² → 128² upsampler on (area-downsampled, ground-truth) frame pairs, L1 loss."""
+
+    def __init__(self, base_channels: int = 32, lr: float = 2e-4):
+        super().__init__()
+        self.save_hyperparameters()
+        self.net = Upsampler(base_channels)
+
+    def training_step(self, batch, batch_idx):
+        low, high = batch
+        loss = F.l1_loss(self.net(low), high)
+        self.log("sr/loss", loss, prog_bar=True)
+        return loss
+
+    def configure_optimizers(self):
+        return torch.optim.Adam(self.net.parameters(), lr=self.hparams.lr)

@@ -1,0 +1,18 @@
+"""Model-size presets of the `train` params section (null fields take the preset's value)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+PRESETS = {
+    "default": {"base_channels": 32, "channel_mult": [1, 2, 2], "num_res_blocks": 1, "attention_levels": [2],
+                "batch_size": 16, "max_steps": 1200},
+    "paper": {"base_channels": 128, "channel_mult": [1, 2, 3, 4], "num_res_blocks": 2,
+              "attention_levels": [1, 2, 3], "batch_size": 128, "max_steps": 12_000},
+}
+
+
+def resolve_train_params(p):
+    """TrainParams with every null size field filled from ``p.preset``."""
+    preset = PRESETS[p.preset]
+    return replace(p, **{k: v for k, v in preset.items() if getattr(p, k) is None})

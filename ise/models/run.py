@@ -1,0 +1,133 @@
+"""The `train` stage's work: fit the video model (resumable, MLflow-logged), the upsampler, then metrics."""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ise.models.training import SampleGifs, plan_quality, resolve_precision, write_sample_gif
+
+log = logging.getLogger(__name__)
+
+
+def _mlflow_logger(experiment: str, run_file: Path):
+    from lightning.pytorch.loggers import MLFlowLogger
+
+    from ise.tracking import artifact_location, tracking_uri
+
+    uri = tracking_uri()
+    run_id = run_file.read_text().strip() if run_file.exists() else None
+    logger = MLFlowLogger(experiment_name=experiment, tracking_uri=uri, run_id=run_id,
+                          artifact_location=artifact_location(experiment, uri), log_model=False)
+    run_file.parent.mkdir(parents=True, exist_ok=True)
+    run_file.write_text(logger.run_id + "\n")
+    return logger
+
+
+def _devices(text: str):
+    if text == "auto":
+        return "auto"
+    return [int(x) for x in text.split(",")] if "," in text else int(text)
+
+
+def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
+    import lightning as L
+
+    from ise.data.datamodule import load_clips, make_datamodule
+    from ise.models.module import UpsamplerModule, VideoDiffusionModule
+
+    L.seed_everything(p.seed, workers=True)
+    # The EMA copy of zero-initialised layers decays towards tiny values: without flushing denormals
+    # to zero, the per-step EMA update ran at denormal speed and made a CPU step 3-6x slower.
+    torch.set_flush_denormal(True)
+    video_dir, sr_dir = out / "video", out / "upsampler"
+    precision = resolve_precision(p.precision, p.accelerator)
+    dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed)
+    dm.setup()
+    state_dim = dm.train_set.states.shape[1]
+    unet = {"base_channels": p.base_channels, "channel_mult": tuple(p.channel_mult), "num_res_blocks": p.num_res_blocks,
+            "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": 5}
+    module = VideoDiffusionModule(unet, p.lr, p.ema_decay, p.p_drop_state, p.p_drop_mode, p.num_timesteps,
+                                  p.sampling_steps, p.min_snr_gamma, p.guidance_scale)
+    n_params = sum(x.numel() for x in module.net.parameters())
+    log.info("video model: %.2fM parameters, precision %s, %d train / %d val clips", n_params / 1e6, precision,
+             len(dm.train_set), len(dm.val_set))
+
+    logger = _mlflow_logger(p.mlflow_experiment, video_dir / "mlflow_run_id")
+    logger.log_hyperparams({"train": asdict(p), "n_params": n_params, "precision_resolved": precision})
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    ckpt = ModelCheckpoint(dirpath=video_dir, filename="step{step:06d}", auto_insert_metric_name=False, every_n_train_steps=p.checkpoint_every_n_steps,
+                           save_last=True, save_top_k=1, monitor=None)
+    gifs = SampleGifs(dm.val_set, p.sample_every_n_steps, video_dir / "samples")
+    trainer = L.Trainer(max_steps=p.max_steps, accelerator=p.accelerator, devices=_devices(p.devices),
+                        strategy=p.strategy, num_nodes=p.num_nodes, precision=precision, logger=logger,
+                        callbacks=[ckpt, gifs], val_check_interval=p.val_every_n_steps, check_val_every_n_epoch=None,
+                        gradient_clip_val=1.0, log_every_n_steps=10, enable_model_summary=False,
+                        num_sanity_val_steps=0, limit_val_batches=8)
+    last = video_dir / "last.ckpt"
+    resume = last if last.exists() else None
+    if resume:
+        log.info("resuming from %s (MLflow run %s)", resume, logger.run_id)
+    t0 = time.perf_counter()
+    start_step = torch.load(resume, map_location="cpu", weights_only=False)["global_step"] if resume else 0
+    trainer.fit(module, datamodule=dm, ckpt_path=resume)
+    fit_seconds = time.perf_counter() - t0
+    steps_done = trainer.global_step - start_step
+    samples_per_s = steps_done * p.batch_size / fit_seconds if steps_done > 0 else None
+    val = trainer.validate(module, datamodule=dm, verbose=False)[0]
+    train_loss = float(np.mean(module.recent_losses)) if module.recent_losses else None  # last 50 steps
+
+    # ---------------------------------------------------------------- upsampler
+    sr = UpsamplerModule(p.sr_base_channels)
+    sr_loss = None
+    heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True)
+    if p.sr_steps > 0:
+        from ise.data.datamodule import resize_video, to_model
+
+        train_full = load_clips(raw, emb_dir, "train", p.tasks, p.resolution, keep_full=True)[1]
+        gen = torch.Generator().manual_seed(p.seed)
+        pick = torch.randperm(len(train_full), generator=gen)[: max(p.sr_batch_size * 50, 64)].tolist()
+        high = to_model(np.stack([resize_video(v, 4 * p.resolution) for v in train_full[pick]]))
+        low = to_model(np.stack([resize_video(v, p.resolution) for v in train_full[pick]]))
+        sr_data = torch.utils.data.TensorDataset(low, high)
+        # no logger: its hparams (lr) would clash with the video model's in the same MLflow run
+        sr_trainer = L.Trainer(max_steps=p.sr_steps, accelerator=p.accelerator, devices=1, precision=precision,
+                               logger=False, enable_checkpointing=False, enable_model_summary=False)
+        sr_trainer.fit(sr, torch.utils.data.DataLoader(sr_data, batch_size=p.sr_batch_size, shuffle=True, generator=gen))
+        sr_loss = float(sr_trainer.callback_metrics.get("sr/loss", float("nan")))
+        sr_dir.mkdir(parents=True, exist_ok=True)
+        sr_trainer.save_checkpoint(sr_dir / "last.ckpt")
+
+    # ---------------------------------------------------------------- the core premise on held-out objects
+    q = plan_quality(module, sr.net.eval() if p.sr_steps > 0 else None, heldout, heldout_full, seed=p.seed)
+    gif = write_sample_gif(module, [heldout[i] for i in range(len(heldout)) if heldout.success[i]
+                                    and heldout.state_idx[i] >= 0][:6], video_dir / "samples" / "heldout_final.gif")
+    metrics = {
+        "train/loss": train_loss,
+        "val/loss": float(val["val/loss"]),
+        "samples_per_s": samples_per_s,
+        "fit_seconds": round(fit_seconds, 1),
+        "steps": trainer.global_step,
+        "n_params": n_params,
+        "precision": precision,
+        "sr_loss": sr_loss,
+        "plan_psnr_cond": q["cond"]["mean"], "plan_psnr_cond_sem": q["cond"]["sem"],
+        "plan_psnr_null": q["null"]["mean"], "plan_psnr_null_sem": q["null"]["sem"],
+        "plan_ssim_cond": q["cond_ssim"]["mean"], "plan_ssim_null": q["null_ssim"]["mean"],
+        "plan_psnr_cond_minus_null": q["cond_minus_null"]["mean"],
+        "plan_psnr_cond_minus_null_sem": q["cond_minus_null"]["sem"],
+        "plan_quality": q,
+    }
+    logger.log_metrics({k: v for k, v in metrics.items() if isinstance(v, (int, float)) and v is not None},
+                       step=trainer.global_step)
+    logger.experiment.log_artifact(logger.run_id, str(gif), "samples")
+    logger.experiment.log_text(logger.run_id, json.dumps(metrics, indent=1, sort_keys=True, default=str),
+                               "metrics.json")
+    return metrics

@@ -1,0 +1,133 @@
+"""Training the video model and the upsampler, and measuring the core premise on held-out objects."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ise.models import MODE_PLAN
+
+log = logging.getLogger(__name__)
+
+
+def has_amx() -> bool:
+    """True on CPUs with AMX-BF16 (bf16 autocast is then ~3× faster than fp32, SPEC §4)."""
+    try:
+        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+def resolve_precision(precision: str, accelerator: str) -> str:
+    if precision != "auto":
+        return precision
+    if accelerator in ("gpu", "cuda") or (accelerator == "auto" and torch.cuda.is_available()):
+        return "bf16-mixed"
+    return "bf16-mixed" if has_amx() else "32-true"
+
+
+class SampleGifs:
+    """Lightning callback: every N steps, plans for fixed val first frames, with the object's canonical
+    embedding and with the null embedding, written as a GIF (ground truth | conditioned | null)."""
+
+    def __new__(cls, *args, **kwargs):
+        import lightning as L
+
+        class _Cb(L.Callback):
+            def __init__(self, clips, every: int, out_dir: Path, n: int = 4):
+                idx = [i for i in range(len(clips)) if clips.success[i] and clips.state_idx[i] >= 0][:n]
+                self.batch = [clips[i] for i in idx]
+                self.every, self.out_dir = every, Path(out_dir)
+
+            def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx):
+                step = trainer.global_step
+                if self.batch and step % self.every == 0 and step > 0:
+                    path = write_sample_gif(module, self.batch, self.out_dir / f"samples_step{step:06d}.gif")
+                    exp = getattr(trainer.logger, "experiment", None)
+                    if exp is not None and hasattr(trainer.logger, "run_id"):
+                        exp.log_artifact(trainer.logger.run_id, str(path), "samples")
+
+        return _Cb(*args, **kwargs)
+
+
+def write_sample_gif(module, items: list[dict], path: Path, seed: int = 0) -> Path:
+    import imageio.v2 as imageio
+
+    from ise.data.datamodule import to_uint8
+
+    video = torch.stack([it["video"] for it in items])
+    first = video[:, 0]
+    task = torch.stack([it["task"] for it in items])
+    state = torch.stack([it["state"] for it in items])
+    ones = torch.ones(len(items), dtype=torch.bool)
+    g = torch.Generator().manual_seed(seed)
+    cond = module.sample(first, task, state, ones, MODE_PLAN, generator=g)
+    g = torch.Generator().manual_seed(seed)
+    null = module.sample(first, task, None, None, MODE_PLAN, generator=g)
+    rows = []
+    for parts in zip(video, torch.cat([first[:, None], cond], 1), torch.cat([first[:, None], null], 1)):
+        rows.append(np.concatenate([to_uint8(p) for p in parts], axis=2))  # (T, H, 3W, 3)
+    grid = np.concatenate(rows, axis=1)
+    grid = grid.repeat(2, axis=1).repeat(2, axis=2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimsave(path, list(grid), duration=0.25, loop=0)
+    return path
+
+
+@torch.no_grad()
+def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int = 16, seed: int = 0) -> dict:
+    """The core premise: plans conditioned on the object's canonical embedding vs the null embedding,
+    against the object's ground-truth success video from the same start (held-out objects).
+
+    One sample per object and condition, the same noise for both conditions. PSNR/SSIM at the
+    diffusion resolution (and PSNR at 128² after super-resolution when ``full`` is given).
+    """
+    from ise.data.datamodule import to_model
+    from ise.eval.video import mean_sem, psnr, ssim
+
+    idx = [i for i in range(len(clips)) if clips.success[i] and clips.state_idx[i] >= 0]
+    seen, keep = set(), []
+    for i in idx:  # one success video per object
+        key = (int(clips.task[i]), int(clips.object_id[i]))
+        if key not in seen:
+            seen.add(key)
+            keep.append(i)
+    res = {"cond": [], "null": [], "cond_ssim": [], "null_ssim": [], "cond_128": [], "null_128": []}
+    module.eval()
+    for s in range(0, len(keep), batch):
+        items = [clips[i] for i in keep[s : s + batch]]
+        video = torch.stack([it["video"] for it in items])
+        first, gt = video[:, 0], video[:, 1:]
+        task = torch.stack([it["task"] for it in items])
+        state = torch.stack([it["state"] for it in items])
+        ones = torch.ones(len(items), dtype=torch.bool)
+        out = {}
+        for name, st, mk in (("cond", state, ones), ("null", None, None)):
+            g = torch.Generator().manual_seed(seed + s)
+            out[name] = module.sample(first, task, st, mk, MODE_PLAN, generator=g).clamp(-1, 1)
+            res[name] += psnr((out[name] + 1) / 2, (gt + 1) / 2).tolist()
+            res[f"{name}_ssim"] += ssim((out[name] + 1) / 2, (gt + 1) / 2).tolist()
+            if full is not None and upsampler is not None and full.shape[-2] == 4 * first.shape[-1]:
+                gt_full = to_model(full[keep[s : s + batch]])[:, 1:]
+                up = upsampler(torch.cat([first[:, None], out[name]], 1))[:, 1:]
+                res[f"{name}_128"] += psnr((up + 1) / 2, (gt_full + 1) / 2).tolist()
+    summary = {"n_objects": len(keep)}
+    for k, v in res.items():
+        if v:
+            m, e = mean_sem(v)
+            summary[k] = {"mean": m, "sem": e}
+    diff = np.array(res["cond"]) - np.array(res["null"])
+    summary["cond_minus_null"] = dict(zip(("mean", "sem"), mean_sem(diff)))
+    return summary
+
+
+def time_steps(fn, n: int) -> float:
+    fn()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n

@@ -1,0 +1,200 @@
+"""First-frame-conditioned 3D U-Net over (b, t, c, h, w) videos (SPEC §4; guided-diffusion style).
+
+Layout: videos are float (b, t, c, h, w) in [−1, 1] at the public entry point; internally (b, c, t, h, w)
+for Conv3d. The network predicts v for the t = 7 future frames given the noisy frames concatenated on
+channels with the first frame (repeated over time), the diffusion timestep and a conditioning vector.
+
+Conditioning (SPEC §4): three tokens — a learned per-task token, one state-embedding token (a linear
+projection of the object's canonical embedding, or a learned null token where there is none or it is
+dropped) and a mode token (plan / identify / null) — are pooled (mean, then an MLP) and added to the
+timestep embedding, as the reference adds its Perceiver-pooled tokens. Convolutions are 3×3×3 (they mix
+time); down/upsampling is spatial only; attention is spatial, per frame, at the chosen resolutions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import torch
+import torch.nn.functional as F
+from einops import rearrange
+from torch import nn
+
+from ise.models import MODE_NULL
+
+
+@dataclasses.dataclass(frozen=True)
+class UNetConfig:
+    """Sizes of the network. ``paper()``: SPEC §4 (≈125M parameters with a 6144-d state)."""
+
+    base_channels: int = 32
+    channel_mult: tuple[int, ...] = (1, 2, 2)
+    num_res_blocks: int = 1
+    attention_levels: tuple[int, ...] = (2,)  # level indices (0 = full resolution) with attention
+    head_dim: int = 32
+    n_tasks: int = 5
+    state_dim: int = 6144
+    cond_dim: int = 512
+    frames: int = 7
+    channels: int = 3
+    dropout: float = 0.0
+
+    @staticmethod
+    def paper(state_dim: int = 6144, n_tasks: int = 5) -> "UNetConfig":
+        # base 128, mult (1, 2, 3, 4), 2 res blocks, attention at downsample factors 2, 4, 8
+        return UNetConfig(128, (1, 2, 3, 4), 2, (1, 2, 3), 32, n_tasks, state_dim, 512)
+
+
+def timestep_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:
+    """Sinusoidal embedding of (b,) timesteps → (b, dim) (Vaswani et al.; as in guided-diffusion)."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(10_000) * torch.arange(half, device=t.device, dtype=torch.float32) / half)
+    args = t.float()[:, None] * freqs[None]
+    return torch.cat([torch.cos(args), torch.sin(args)], dim=-1)
+
+
+def _norm(ch: int) -> nn.GroupNorm:
+    return nn.GroupNorm(math.gcd(32, ch), ch)
+
+
+class ResBlock(nn.Module):
+    """GN → SiLU → conv3d, FiLM from the embedding (scale-shift norm), GN → SiLU → conv3d, + skip."""
+
+    def __init__(self, ch_in: int, ch_out: int, emb_dim: int, dropout: float):
+        super().__init__()
+        self.norm1, self.conv1 = _norm(ch_in), nn.Conv3d(ch_in, ch_out, 3, padding=1)
+        self.film = nn.Linear(emb_dim, 2 * ch_out)
+        self.norm2, self.conv2 = _norm(ch_out), nn.Conv3d(ch_out, ch_out, 3, padding=1)
+        self.drop = nn.Dropout(dropout)
+        nn.init.zeros_(self.conv2.weight)
+        nn.init.zeros_(self.conv2.bias)
+        self.skip = nn.Conv3d(ch_in, ch_out, 1) if ch_in != ch_out else nn.Identity()
+
+    def forward(self, x: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
+        h = self.conv1(F.silu(self.norm1(x)))
+        scale, shift = self.film(F.silu(emb))[:, :, None, None, None].chunk(2, dim=1)
+        h = self.norm2(h) * (1 + scale) + shift
+        h = self.conv2(self.drop(F.silu(h)))
+        return self.skip(x) + h
+
+
+class SpatialAttention(nn.Module):
+    """Multi-head self-attention over the pixels of each frame separately."""
+
+    def __init__(self, ch: int, head_dim: int):
+        super().__init__()
+        self.heads = max(1, ch // head_dim)
+        self.norm, self.qkv, self.out = _norm(ch), nn.Linear(ch, 3 * ch), nn.Linear(ch, ch)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, c, t, h, w = x.shape
+        y = rearrange(self.norm(x), "b c t h w -> (b t) (h w) c")
+        q, k, v = rearrange(self.qkv(y), "n l (three heads d) -> three n heads l d", three=3, heads=self.heads)
+        y = rearrange(F.scaled_dot_product_attention(q, k, v), "n heads l d -> n l (heads d)")
+        return x + rearrange(self.out(y), "(b t) (h w) c -> b c t h w", b=b, t=t, h=h, w=w)
+
+
+class Conditioner(nn.Module):
+    """Task, state-embedding and mode tokens → one pooled conditioning vector (b, cond_dim)."""
+
+    def __init__(self, n_tasks: int, state_dim: int, cond_dim: int):
+        super().__init__()
+        self.task = nn.Embedding(n_tasks, cond_dim)
+        self.state = nn.Linear(state_dim, cond_dim)
+        self.null_state = nn.Parameter(torch.randn(cond_dim) * 0.02)
+        self.mode = nn.Sequential(nn.Embedding(3, cond_dim), nn.Linear(cond_dim, cond_dim))
+        self.pool = nn.Sequential(nn.Linear(cond_dim, cond_dim), nn.SiLU(), nn.Linear(cond_dim, cond_dim))
+
+    def forward(self, task: torch.Tensor, state: torch.Tensor | None, state_mask: torch.Tensor | None,
+                mode: torch.Tensor) -> torch.Tensor:
+        b = task.shape[0]
+        null = self.null_state.expand(b, -1)
+        if state is None:
+            s = null
+        else:
+            s = self.state(state)
+            if state_mask is not None:
+                s = torch.where(state_mask[:, None], s, null.to(s.dtype))
+        tokens = torch.stack([self.task(task), s, self.mode(mode)], dim=1)  # (b, 3, d)
+        return self.pool(tokens.mean(dim=1))
+
+
+class VideoUNet(nn.Module):
+    """v-prediction network: (x_t, first frame, t, task, state, mode) → v for the future frames."""
+
+    def __init__(self, cfg: UNetConfig):
+        super().__init__()
+        self.cfg = cfg
+        ch0 = cfg.base_channels
+        emb_dim = 4 * ch0
+        self.time_mlp = nn.Sequential(nn.Linear(ch0, emb_dim), nn.SiLU(), nn.Linear(emb_dim, emb_dim))
+        self.cond = Conditioner(cfg.n_tasks, cfg.state_dim, cfg.cond_dim)
+        self.cond_proj = nn.Linear(cfg.cond_dim, emb_dim)
+        self.inp = nn.Conv3d(2 * cfg.channels, ch0, 3, padding=1)
+        self.down = nn.ModuleList()
+        skips, ch = [ch0], ch0
+        for level, mult in enumerate(cfg.channel_mult):
+            for _ in range(cfg.num_res_blocks):
+                blocks = [ResBlock(ch, ch0 * mult, emb_dim, cfg.dropout)]
+                ch = ch0 * mult
+                if level in cfg.attention_levels:
+                    blocks.append(SpatialAttention(ch, cfg.head_dim))
+                self.down.append(nn.ModuleList(blocks))
+                skips.append(ch)
+            if level < len(cfg.channel_mult) - 1:
+                self.down.append(nn.ModuleList([nn.Conv3d(ch, ch, (1, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1))]))
+                skips.append(ch)
+        self.mid = nn.ModuleList([ResBlock(ch, ch, emb_dim, cfg.dropout), SpatialAttention(ch, cfg.head_dim),
+                                  ResBlock(ch, ch, emb_dim, cfg.dropout)])
+        self.up = nn.ModuleList()
+        for level, mult in reversed(list(enumerate(cfg.channel_mult))):
+            for i in range(cfg.num_res_blocks + 1):
+                blocks = [ResBlock(ch + skips.pop(), ch0 * mult, emb_dim, cfg.dropout)]
+                ch = ch0 * mult
+                if level in cfg.attention_levels:
+                    blocks.append(SpatialAttention(ch, cfg.head_dim))
+                if level > 0 and i == cfg.num_res_blocks:
+                    blocks.append(nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"))
+                    blocks.append(nn.Conv3d(ch, ch, (1, 3, 3), padding=(0, 1, 1)))
+                self.up.append(nn.ModuleList(blocks))
+        self.out = nn.Sequential(_norm(ch), nn.SiLU(), nn.Conv3d(ch, cfg.channels, 3, padding=1))
+        nn.init.zeros_(self.out[-1].weight)
+        nn.init.zeros_(self.out[-1].bias)
+
+    def _run(self, blocks: nn.ModuleList, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
+        for blk in blocks:
+            h = blk(h, emb) if isinstance(blk, ResBlock) else blk(h)
+        return h
+
+    def forward(self, x_t: torch.Tensor, first: torch.Tensor, t: torch.Tensor, task: torch.Tensor,
+                state: torch.Tensor | None = None, state_mask: torch.Tensor | None = None,
+                mode: torch.Tensor | None = None) -> torch.Tensor:
+        """Args: x_t (b, T, c, h, w) noisy future frames; first (b, c, h, w); t (b,) int timesteps;
+        task (b,) int; state (b, state_dim) or None (→ null token); state_mask (b,) bool, False →
+        null token; mode (b,) int in {0 identify, 1 plan, 2 null} (None → null). Returns v (b, T, c, h, w).
+        """
+        b, n, c, h, w = x_t.shape
+        if first.shape != (b, c, h, w):
+            raise ValueError(f"first frame must be (b, c, h, w) = {(b, c, h, w)}, got {tuple(first.shape)}")
+        if n != self.cfg.frames or c != self.cfg.channels:
+            raise ValueError(f"x_t must have {self.cfg.frames} frames of {self.cfg.channels} channels, got {tuple(x_t.shape)}")
+        div = 2 ** (len(self.cfg.channel_mult) - 1)
+        if h % div or w % div:
+            raise ValueError(f"frame size {h}x{w} must be divisible by {div}")
+        if mode is None:
+            mode = torch.full((b,), MODE_NULL, dtype=torch.long, device=x_t.device)
+        emb = self.time_mlp(timestep_embedding(t, self.cfg.base_channels))
+        emb = emb + self.cond_proj(self.cond(task, state, state_mask, mode))
+        x = torch.cat([x_t, first[:, None].expand(b, n, c, h, w)], dim=2)
+        hs = [self.inp(rearrange(x, "b t c h w -> b c t h w"))]
+        h_ = hs[-1]
+        for blocks in self.down:
+            h_ = self._run(blocks, h_, emb)
+            hs.append(h_)
+        h_ = self._run(self.mid, h_, emb)
+        for blocks in self.up:
+            h_ = self._run(blocks, torch.cat([h_, hs.pop()], dim=1), emb)
+        return rearrange(self.out(h_), "b c t h w -> b t c h w")

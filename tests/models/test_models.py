@@ -1,0 +1,133 @@
+"""Video model: shape contracts, the v-target and schedule, a pinned sample, overfitting, frozen-net gradients."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ise.models import MODE_IDENTIFY, MODE_PLAN
+from ise.models.diffusion import VideoDiffusion
+from ise.models.unet import UNetConfig, VideoUNet
+from ise.models.upsampler import Upsampler
+
+torch.set_flush_denormal(True)  # as training does (ise.models.run): denormals make CPU steps crawl
+
+TINY = UNetConfig(base_channels=8, channel_mult=(1, 2), num_res_blocks=1, attention_levels=(1,), state_dim=12,
+                  cond_dim=16, n_tasks=5)
+
+
+def _randomised(net):
+    """Random weights everywhere: the zero-initialised output layers would hide the conditioning."""
+    for p in net.parameters():
+        if p.ndim > 1:
+            torch.nn.init.normal_(p, std=0.05)
+    return net
+
+
+def _batch(b=2, r=8, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (torch.randn(b, 7, 3, r, r, generator=g), torch.randn(b, 3, r, r, generator=g),
+            torch.randint(0, 5, (b,), generator=g), torch.randn(b, 12, generator=g))
+
+
+def test_unet_shapes_and_input_checks():
+    torch.manual_seed(0)
+    net = VideoUNet(TINY)
+    x, first, task, state = _batch()
+    t = torch.tensor([0, 99])
+    v = net(x, first, t, task, state, torch.tensor([True, False]), torch.tensor([MODE_PLAN, MODE_IDENTIFY]))
+    assert v.shape == x.shape
+    assert net(x, first, t, task).shape == x.shape  # null state and null mode
+    with pytest.raises(ValueError, match="first frame must be"):
+        net(x, first[:, :, :4], t, task)
+    with pytest.raises(ValueError, match="7 frames"):
+        net(x[:, :5], first, t, task)
+    assert Upsampler(8)(torch.rand(1, 8, 3, 8, 8) * 2 - 1).shape == (1, 8, 3, 32, 32)
+
+
+def test_paper_config_is_the_spec_architecture():
+    cfg = UNetConfig.paper()
+    assert (cfg.base_channels, cfg.channel_mult, cfg.num_res_blocks) == (128, (1, 2, 3, 4), 2)
+
+
+def test_schedule_is_the_cosine_schedule_and_v_target_matches_the_formula():
+    d = VideoDiffusion(100)
+    # Nichol & Dhariwal 2021: f(t) = cos²((t/T + s)/(1 + s) · π/2), β_t = min(1 − f(t+1)/f(t), 0.999)
+    f = lambda t: math.cos((t / 100 + 0.008) / 1.008 * math.pi / 2) ** 2  # noqa: E731
+    betas = np.array([min(1 - f(i + 1) / f(i), 0.999) for i in range(100)])
+    assert np.allclose(d.alphas_cumprod.numpy(), np.cumprod(1 - betas), atol=1e-6)
+    g = torch.Generator().manual_seed(1)
+    x0, eps = torch.randn(3, 7, 3, 4, 4, generator=g), torch.randn(3, 7, 3, 4, 4, generator=g)
+    t = torch.tensor([0, 50, 99])
+    a = d.alphas_cumprod[t].reshape(3, 1, 1, 1, 1)
+    assert torch.allclose(d.v_target(x0, t, eps), a.sqrt() * eps - (1 - a).sqrt() * x0)
+    xt = d.q_sample(x0, t, eps)
+    assert torch.allclose(xt, a.sqrt() * x0 + (1 - a).sqrt() * eps)
+    # x_0 = √ᾱ x_t − √(1−ᾱ) v recovers the clean video exactly
+    assert torch.allclose(a.sqrt() * xt - (1 - a).sqrt() * d.v_target(x0, t, eps), x0, atol=1e-5)
+    snr = a.flatten() / (1 - a.flatten())
+    assert torch.allclose(d.snr_weight(t), torch.clamp(snr, max=5.0) / (snr + 1))
+
+
+def test_fixed_seed_sample_is_pinned():
+    torch.manual_seed(0)
+    net = _randomised(VideoUNet(TINY)).eval()
+    _, first, task, state = _batch(b=2)
+    d = VideoDiffusion(100, 25)
+    out = d.sample(lambda x, t: net(x, first, t, task, state, None, torch.full((2,), MODE_PLAN)),
+                   (2, 7, 3, 8, 8), torch.Generator().manual_seed(0))
+    again = d.sample(lambda x, t: net(x, first, t, task, state, None, torch.full((2,), MODE_PLAN)),
+                     (2, 7, 3, 8, 8), torch.Generator().manual_seed(0))
+    assert torch.equal(out, again)
+    assert out.shape == (2, 7, 3, 8, 8)
+    assert float(out.sum()) == pytest.approx(PINNED_SUM, abs=1e-2)
+    assert float(out.abs().mean()) == pytest.approx(PINNED_ABS_MEAN, abs=1e-4)
+
+
+PINNED_SUM = 398.6195  # reference run of this test (torch 2.13 CPU, fp32)
+PINNED_ABS_MEAN = 0.907386
+
+
+def test_loss_falls_when_overfitting_one_batch():
+    torch.manual_seed(0)
+    net = VideoUNet(TINY)
+    d = VideoDiffusion(100)
+    x, first, task, state = _batch(b=4)
+    x = torch.tanh(x)
+    g = torch.Generator().manual_seed(3)
+    t_eval, n_eval = torch.randint(0, 100, (4,), generator=g), torch.randn(x.shape, generator=g)
+
+    def fn(xt, t):
+        return net(xt, first, t, task, state, None, torch.full((4,), MODE_PLAN))
+
+    before = float(d.loss(fn, x, t_eval, n_eval).mean())
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    for _ in range(150):
+        loss = d.loss(fn, x).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    after = float(d.loss(fn, x, t_eval, n_eval).mean())
+    assert after < 0.5 * before, (before, after)
+
+
+def test_frozen_network_passes_gradients_only_to_the_embedding():
+    """What refinement needs: Adam on the state embedding alone, through the frozen identification net."""
+    torch.manual_seed(0)
+    net = _randomised(VideoUNet(TINY)).requires_grad_(False)
+    d = VideoDiffusion(100)
+    x, first, task, _ = _batch(b=1)
+    e = torch.nn.Parameter(torch.randn(1, 12))
+    loss = d.loss(lambda xt, t: net(xt, first, t, task, e, torch.tensor([True]), torch.tensor([MODE_IDENTIFY])),
+                  x, torch.tensor([40])).mean()
+    loss.backward()
+    assert e.grad is not None and float(e.grad.abs().sum()) > 0
+    assert all(p.grad is None for p in net.parameters())
+    # and with the null token instead of e, e gets no gradient
+    e.grad = None
+    d.loss(lambda xt, t: net(xt, first, t, task, e, torch.tensor([False]), torch.tensor([MODE_IDENTIFY])),
+           x, torch.tensor([40])).mean().backward()
+    assert e.grad is None or float(e.grad.abs().sum()) == 0
