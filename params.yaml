@@ -86,6 +86,7 @@ action:
   upsample: 2           # grayscale frames enlarged x2 before the flow
   search_radius: 128    # px: masked template search before the flow (0 = plain flow)
   motion_cost: 0.3      # template search: cost of moving, kappa*(d/size)^2
+  match_blur: 1.0       # template search: Gaussian blur sigma (px) of both frames
   crop_margin: 6        # px around the body that the refining flow sees
   n_points: 300         # points sampled in the first-frame mask (AVDC: 500)
   erode: 1              # px eroded off the mask before sampling

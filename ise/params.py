@@ -280,6 +280,8 @@ class ActionParams:
     motion_cost: float = field(default=0.3, metadata={"min": 0.0})
     """κ of the template search: added cost κ·(displacement / image side)², a weak preference for the
     smaller of two similar matches."""
+    match_blur: float = field(default=1.0, metadata={"min": 0.0})
+    """σ (px) of the Gaussian blur applied to both frames before the template search (0 = none)."""
     crop_margin: int = field(default=6, metadata={"min": 1})
     """Pixels around a tracked body that the refining flow sees."""
     n_points: int = field(default=300, metadata={"min": 8})

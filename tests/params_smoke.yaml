@@ -85,6 +85,7 @@ action:
   upsample: 2
   search_radius: 128
   motion_cost: 0.3
+  match_blur: 1.0
   crop_margin: 6
   n_points: 100
   erode: 1

@@ -47,6 +47,25 @@ def test_collect_then_encode(tmp_path):
         assert z["raw"].shape == (12, 8 * 768) and z["pca"].shape[0] == 12
         assert len(z["object_ids"]) <= 4 and z["canonical"].shape[1] == 8 * 768
 
+    # train on the tiny data; a second run resumes from last.ckpt into the same MLflow run
+    models, metrics = tmp_path / "models", tmp_path / "train.json"
+    train = ["stages/train.py", "--params", "tests/params_smoke.yaml", "--raw", str(raw), "--embeddings", str(emb),
+             "--out", str(models), "--metrics", str(metrics)]
+    _run(train, tmp_path)
+    m = json.loads(metrics.read_text())
+    for key in ("train/loss", "val/loss", "samples_per_s", "plan_psnr_cond", "plan_psnr_null"):
+        assert m[key] is not None and np.isfinite(m[key]), key
+    assert (models / "video" / "last.ckpt").exists() and (models / "upsampler" / "last.ckpt").exists()
+    run_id = (models / "video" / "mlflow_run_id").read_text()
+    _run(train, tmp_path)
+    assert (models / "video" / "mlflow_run_id").read_text() == run_id
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("train-smoke")
+    assert len(client.search_runs([exp.experiment_id])) == 1
+    assert any(a.path == "samples" for a in client.list_artifacts(run_id.strip()))
+
     # a corrupt shard: encode fails naming the shard and the command that regenerates it
     shard = raw / "open_box" / "open_box-00001.tar"
     shard.write_bytes(shard.read_bytes()[:500])

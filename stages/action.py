@@ -1,0 +1,169 @@
+"""Measure the Action Module on ground-truth videos (a measurement script, not yet a DVC stage).
+
+Usage: python stages/action.py --params params.yaml --raw data/raw --out reports/action/decoding.json \
+           [--fit] [--calibration ise/action/calibration.json] [--max-per-task N]
+
+Per task, on dataset videos (successes and failures; at most `action.max_per_task` per split group,
+drawn at random: `train` and `heldout` = val + test), for the native 128² frames and for frames
+degraded to the generator's resolution (`action.degrade_size`², area-downsampled, bicubic back up):
+decoding error against the guess that produced each video (continuous: mean absolute error, share
+within the calibration tolerance of `reports/calibration/summary.json`, and within ±4 mm for the brick;
+discrete: exact match), the end-to-end success of executing the guess decoded from each *success*
+video with the scripted controller, and seconds per decode. `--fit` first fits the calibration
+constants on the train videos' native features and writes them to `--calibration`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from ise.action import apply_calibration, extract_features, fit_calibration, load_calibration
+from ise.action.decode import CALIBRATION_PATH
+from ise.data.index import load_frames, read_index
+from ise.encoders import subsample_indices
+from ise.envs import make_env, rollout
+from ise.envs.spec import get_spec
+from ise.params import load_section
+
+log = logging.getLogger("action")
+RESOLUTIONS = ("native", "degraded")
+
+
+def degrade(plan: np.ndarray, size: int) -> np.ndarray:
+    """Frames down to size² (area) and back up to their own size (bicubic): the generator's detail."""
+    h, w = plan.shape[1:3]
+    return np.stack([cv2.resize(cv2.resize(f, (size, size), interpolation=cv2.INTER_AREA), (w, h),
+                                interpolation=cv2.INTER_CUBIC) for f in plan])
+
+
+def _value(row, col: str):
+    return row[col] if np.isnan(row[f"{col}_value"]) else float(row[f"{col}_value"])
+
+
+def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance):
+    """Features → (fit) → decoded guesses, errors and end-to-end success for one task's rows."""
+    frames = load_frames(rows, raw)
+    env = make_env(task)
+    feats = {r: [] for r in RESOLUTIONS}
+    seconds = []
+    for _, row in tqdm(rows.iterrows(), total=len(rows), desc=f"decode {task}", leave=False):
+        env.reset(seed=int(row.seed), options={"hidden": _value(row, "hidden")})
+        obs = env.observe("object")
+        wrist = env.render_segmentation("wrist")
+        plan = frames[row.key][subsample_indices(len(frames[row.key]), 8)]
+        for res in RESOLUTIONS:
+            t0 = time.perf_counter()
+            f, _ = extract_features(task, plan if res == "native" else degrade(plan, params.degrade_size),
+                                    obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist, params=params)
+            feats[res].append(f)
+            if res == "native":
+                seconds.append(time.perf_counter() - t0)
+    guesses = [_value(r, "guess") for _, r in rows.iterrows()]
+    calib = None
+    if fit:
+        sel = [i for i in range(len(rows)) if calib_fit_rows[i]]
+        calib = fit_calibration(task, [feats["native"][i] for i in sel], [guesses[i] for i in sel])
+    else:
+        calib = load_calibration(calibration_path)[task]
+    spec = get_spec(task)
+    out = {"seconds_per_decode": {"mean": float(np.mean(seconds)), "p90": float(np.percentile(seconds, 90))}}
+    success = rows["success"].to_numpy()
+    groups = {"heldout": (rows["split"] != "train").to_numpy(), "all": np.ones(len(rows), bool)}
+    for res in RESOLUTIONS:
+        decoded = [apply_calibration(task, f, calib) for f in feats[res]]
+        e2e = np.full(len(rows), np.nan)
+        for i in tqdm(np.nonzero(success)[0], desc=f"execute {task} {res}", leave=False):
+            row = rows.iloc[i]
+            env.reset(seed=int(row.seed), options={"hidden": _value(row, "hidden")})
+            e2e[i] = float(rollout(env, decoded[i], render=False).success)
+        block = {}
+        for gname, gsel in groups.items():
+            block[gname] = _metrics(spec, decoded, guesses, success, gsel, e2e, tolerance)
+        out[res] = block
+    env.close()
+    return out, calib
+
+
+def _metrics(spec, decoded, guesses, success, sel, e2e, tolerance) -> dict:
+    m = {"n_videos": int(sel.sum()), "n_success_videos": int((sel & success).sum())}
+    for name, s in (("videos", sel), ("success_videos", sel & success), ("failure_videos", sel & ~success)):
+        if not s.any():
+            continue
+        idx = np.nonzero(s)[0]
+        if spec.continuous:
+            err = np.abs(np.array([decoded[i] for i in idx]) - np.array([guesses[i] for i in idx]))
+            m[name] = {"mae": float(err.mean()), "median_abs_error": float(np.median(err)),
+                       "share_within_tolerance": float(np.mean(err <= tolerance + 1e-9))}
+            if spec.name == "slide_brick":
+                m[name]["share_within_0.004"] = float(np.mean(err <= 0.004 + 1e-9))
+        else:
+            m[name] = {"exact_match": float(np.mean([decoded[i] == guesses[i] for i in idx]))}
+    ok = e2e[sel & success]
+    m["end_to_end_success"] = float(np.mean(ok)) if len(ok) else None
+    return m
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--params", default="params.yaml")
+    parser.add_argument("--raw", default="data/raw")
+    parser.add_argument("--out", default="reports/action/decoding.json")
+    parser.add_argument("--calibration", default=str(CALIBRATION_PATH))
+    parser.add_argument("--calibration-summary", default="reports/calibration/summary.json")
+    parser.add_argument("--fit", action="store_true", help="fit the calibration on the train videos first")
+    parser.add_argument("--max-per-task", type=int, default=None, help="override action.max_per_task")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    p = load_section(args.params, "action")
+    cap = p.max_per_task if args.max_per_task is None else args.max_per_task
+    log.info("params: %s (max_per_task %d, fit %s)", asdict(p), cap, args.fit)
+    cv2.setNumThreads(1)  # small crops: threads cost more than they give, and the CPU is shared
+    tolerances = json.loads(Path(args.calibration_summary).read_text())
+    index = read_index(Path(args.raw) / "index.parquet")
+    rng = np.random.default_rng(p.seed)
+    report, calibration = {}, {}
+    for task in p.tasks:
+        rows = index[index["task"] == task]
+        if rows.empty:
+            raise ValueError(f"task {task} has no episodes in {args.raw}/index.parquet: collect it first")
+        parts = []
+        for group in (rows[rows["split"] == "train"], rows[rows["split"] != "train"]):
+            take = min(cap, len(group))
+            parts.append(group.iloc[np.sort(rng.choice(len(group), size=take, replace=False))])
+        sel = pd.concat(parts).reset_index(drop=True)
+        t0 = time.perf_counter()
+        r, calib = measure_task(task, sel, Path(args.raw), p, (sel["split"] == "train").to_numpy(),
+                                args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0)
+        r["tolerance"] = tolerances.get(task, {}).get("tolerance")
+        r["n_train_videos"], r["seconds_total"] = int((sel["split"] == "train").sum()), round(time.perf_counter() - t0, 1)
+        report[task], calibration[task] = r, calib
+        h = r["native"]["heldout"]
+        log.info("%s: native heldout %s e2e %s | degraded heldout %s e2e %s | %.3f s/decode", task,
+                 h.get("videos"), h["end_to_end_success"], r["degraded"]["heldout"].get("videos"),
+                 r["degraded"]["heldout"]["end_to_end_success"], r["seconds_per_decode"]["mean"])
+    if args.fit:  # tasks not measured now keep their constants
+        path = Path(args.calibration)
+        old = json.loads(path.read_text())["tasks"] if path.exists() else {}
+        path.write_text(json.dumps({"fitted_on": "train split, native 128² ground-truth videos",
+                                    "params": asdict(p), "tasks": {**old, **calibration}},
+                                   indent=1, sort_keys=True) + "\n")
+        log.info("wrote %s", args.calibration)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(report, indent=1, sort_keys=True) + "\n")
+    log.info("wrote %s", args.out)
+
+
+if __name__ == "__main__":
+    main()

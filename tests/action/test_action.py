@@ -1,0 +1,216 @@
+"""Action Module: lifting and rigid fits on synthetic data, tracking a synthetic plan, input checks,
+calibration fits, and (sim) a rendered ground-truth episode decoded back to its guess."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from ise.action import N_PLAN_FRAMES, decode_plan, fit_calibration, apply_calibration, track_body
+from ise.action.flow import match_translation
+from ise.action.geometry import (
+    apply_rigid,
+    fit_rigid_reprojection,
+    kabsch,
+    lift,
+    project,
+    ransac_similarity,
+    ray_plane,
+    rigid_matrix,
+)
+from ise.params import ActionParams
+
+SIZE = 128
+
+
+def camera(pos=(0.0, 1.3, 0.55), target=(0.0, 0.7, 0.03), fovy=45.0, size=SIZE) -> np.ndarray:
+    """A 3×4 camera matrix in the suite's convention ([u·w, v·w, w] = P [X, 1], u right, v down)."""
+    pos, target = np.asarray(pos, float), np.asarray(target, float)
+    fwd = (target - pos) / np.linalg.norm(target - pos)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(fwd, right)
+    rot = np.stack([right, down, fwd])  # camera x (right), y (down), z (forward) in world
+    f = (size / 2) / np.tan(np.deg2rad(fovy) / 2)
+    k = np.array([[f, 0, (size - 1) / 2], [0, f, (size - 1) / 2], [0, 0, 1]])
+    return k @ np.hstack([rot, -rot @ pos[:, None]])
+
+
+def box_points(rng, centre=(0.05, 0.7, 0.05), half=(0.06, 0.03, 0.04), n=200) -> np.ndarray:
+    return np.asarray(centre) + rng.uniform(-1, 1, size=(n, 3)) * np.asarray(half)
+
+
+# --- geometry ----------------------------------------------------------------------------------------
+
+
+def test_lift_inverts_project_with_depth():
+    rng = np.random.default_rng(0)
+    cmat = camera()
+    pts = box_points(rng)
+    uv = project(pts, cmat)
+    depth = pts @ cmat[2, :3] + cmat[2, 3]
+    assert np.all(depth > 0)
+    assert np.allclose(lift(uv, depth, cmat), pts, atol=1e-9)
+    # a pixel's ray meets a plane through one of its points at that point
+    normal = np.array([0.0, 1.0, 0.0])
+    assert np.allclose(ray_plane(uv[0], cmat, pts[0], normal), pts[0], atol=1e-9)
+
+
+def test_kabsch_recovers_a_rigid_motion_exactly():
+    rng = np.random.default_rng(1)
+    a = box_points(rng)
+    m = rigid_matrix(np.array([0.2, -0.1, 0.3, 0.05, -0.02, 0.04]), a.mean(0))
+    assert np.allclose(kabsch(a, apply_rigid(m, a)), m, atol=1e-9)
+    with pytest.raises(ValueError, match="point sets"):
+        kabsch(a[:2], a[:2])
+
+
+@pytest.mark.parametrize("translation_only", [False, True])
+def test_reprojection_fit_recovers_a_known_se3(translation_only):
+    """Points, a known SE(3), projections → the 6-DoF fit finds the motion (within a few mm / mrad)."""
+    rng = np.random.default_rng(2)
+    cmat = camera()
+    pts = box_points(rng)
+    xi_true = np.array([0.0, 0.0, 0.0, 0.04, -0.02, 0.03]) if translation_only else \
+        np.array([0.05, -0.08, 0.25, 0.04, -0.02, 0.03])
+    moved = apply_rigid(rigid_matrix(xi_true, pts.mean(0)), pts)
+    uv_next = project(moved, cmat)
+    fit = fit_rigid_reprojection(pts, uv_next, cmat, translation_prior=1.0, translation_only=translation_only)
+    assert fit.rms_px < 0.05
+    rot_err = (Rotation.from_rotvec(fit.params[:3]) * Rotation.from_rotvec(xi_true[:3]).inv()).magnitude()
+    assert rot_err < 2e-3
+    assert np.linalg.norm(fit.params[3:] - xi_true[3:]) < 3e-3
+    assert np.allclose(apply_rigid(fit.matrix, pts), moved, atol=5e-3)
+    # warm-started at a tiny non-zero motion the fit still moves (scipy's trust region scales with ‖x0‖)
+    warm = fit_rigid_reprojection(pts, uv_next, cmat, x0=np.full(6, 1e-12), translation_prior=1.0,
+                                  translation_only=translation_only)
+    assert np.linalg.norm(warm.params[3:] - xi_true[3:]) < 3e-3
+
+
+def test_ransac_rejects_outliers():
+    rng = np.random.default_rng(3)
+    src = rng.uniform(0, 100, size=(100, 2))
+    dst = src * 1.1 + [5.0, -3.0]
+    dst[:25] += rng.uniform(10, 30, size=(25, 2))
+    inl = ransac_similarity(src, dst, threshold=0.5, iters=100, rng=rng)
+    assert inl[25:].all() and not inl[:25].any()
+
+
+def test_template_search_finds_a_body_that_moved_further_than_its_size():
+    rng = np.random.default_rng(4)
+    bg = (rng.uniform(80, 120, size=(SIZE, SIZE, 3))).astype(np.uint8)
+    a, b = bg.copy(), bg.copy()
+    a[40:50, 30:42] = (30, 90, 200)
+    b[55:65, 70:82] = (30, 90, 200)  # moved (40, 15) px: four times its width
+    v, u = np.mgrid[40:50, 30:42]
+    uv = np.stack([u.ravel(), v.ravel()], axis=1).astype(float)
+    assert np.array_equal(match_translation(a, b, uv, radius=SIZE), [40.0, 15.0])
+
+
+# --- tracking a synthetic plan ---------------------------------------------------------------------
+
+
+def test_track_body_follows_a_synthetic_plan():
+    """A flat-coloured block sliding on a textured plane facing the camera: the chained subgoals follow it."""
+    rng = np.random.default_rng(5)
+    cmat = camera(pos=(0.0, 1.0, 0.0), target=(0.0, 0.0, 0.0), fovy=60.0)  # looks along −y at the plane y = 0
+    import cv2
+
+    texture = cv2.GaussianBlur(rng.uniform(40, 220, size=(SIZE, SIZE, 3)).astype(np.uint8), (0, 0), 1.5)
+    steps = np.array([[0, 0], [6, 2], [14, 5], [24, 9], [33, 12], [40, 12], [44, 10], [45, 8]])
+    plan = np.repeat(texture[None], N_PLAN_FRAMES, axis=0)
+    for t, (du, dv) in enumerate(steps):
+        plan[t, 50 + dv:62 + dv, 30 + du:46 + du] = (200, 60, 40)
+    mask = np.zeros((SIZE, SIZE), bool)
+    mask[50:62, 30:46] = True
+    depth = np.ones((SIZE, SIZE))  # the plane y = 0, 1 m in front of the camera
+    track = track_body(plan, depth, mask, cmat, ActionParams(), translation_only=True)
+    # within a pixel after 7 chained steps of up to 10 px each (the block is flat: its template fits
+    # anywhere inside the block, and the flow's sub-pixel remainder carries the precision)
+    assert np.abs(track.uv - track.uv[0] - steps).max() < 1.0
+    assert np.abs(track.subgoals[:, 1]).max() < 0.01  # stays on the plane: depth does not drift
+
+
+# --- entry point checks ----------------------------------------------------------------------------
+
+
+def _inputs(n_frames=N_PLAN_FRAMES, size=SIZE):
+    plan = np.zeros((n_frames, size, size, 3), np.uint8)
+    depth = np.ones((size, size), np.float32)
+    mask = np.zeros((size, size), bool)
+    mask[60:70, 60:70] = True
+    return plan, depth, mask, camera(size=size)
+
+
+def test_decode_plan_rejects_bad_inputs_with_clear_errors():
+    plan, depth, mask, cmat = _inputs()
+    with pytest.raises(ValueError, match="8 frames"):
+        decode_plan("open_box", plan[:7], depth, mask, cmat)
+    with pytest.raises(ValueError, match="uint8"):
+        decode_plan("open_box", plan.astype(np.float32), depth, mask, cmat)
+    with pytest.raises(ValueError, match="depth must be"):
+        decode_plan("open_box", plan, depth[:64], mask, cmat)
+    with pytest.raises(ValueError, match="mask must be"):
+        decode_plan("open_box", plan, depth, mask[:, :64], cmat)
+    with pytest.raises(ValueError, match="mask is empty"):
+        decode_plan("open_box", plan, depth, np.zeros_like(mask), cmat)
+    with pytest.raises(ValueError, match="wrist_mask is empty"):
+        decode_plan("open_box", plan, depth, mask, cmat, wrist_mask=np.zeros_like(mask))
+    with pytest.raises(ValueError, match="tracks the robot wrist"):
+        decode_plan("push_bar", plan, depth, mask, cmat)
+    with pytest.raises(ValueError, match="cmat"):
+        decode_plan("open_box", plan, depth, mask, cmat[:, :3])
+    with pytest.raises(ValueError, match="unknown task"):
+        decode_plan("stack_cups", plan, depth, mask, cmat)
+
+
+# --- calibration -----------------------------------------------------------------------------------
+
+
+def test_calibration_fits_lines_per_regime_and_measures_signs():
+    x = np.linspace(-0.1, 0.1, 21)
+    feats = [{"offset": v, "contact_frame": 3.0} for v in x] + [{"offset": v, "contact_frame": 1.0} for v in x]
+    guesses = list(0.9 * x + 0.01) + list(1.2 * x - 0.02)
+    cal = fit_calibration("push_bar", feats, guesses)
+    assert cal["late"]["coef"][0] == pytest.approx(0.9) and cal["early"]["coef"][0] == pytest.approx(1.2)
+    assert apply_calibration("push_bar", {"offset": 0.05, "contact_frame": 4.0}, cal) == pytest.approx(0.055)
+    # discrete: which mode lies above the threshold is fitted, in either orientation
+    for sign in (1.0, -1.0):
+        f = [{"dx": sign * v, "handle_motion": 0.1} for v in (-0.1, -0.08, 0.09, 0.12)]
+        cal = fit_calibration("turn_faucet", f, ["close", "close", "open", "open"])
+        assert cal["above"] == ("open" if sign > 0 else "close")
+        assert apply_calibration("turn_faucet", {"dx": sign * 0.1, "handle_motion": 0.1}, cal) == "open"
+
+
+# --- a rendered ground-truth episode ---------------------------------------------------------------
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("task,theta", [("open_box", "lift"), ("open_box", "slide"), ("pick_bar", 0.1)])
+def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from ise.encoders import subsample_indices
+    from ise.envs import make_env, oracle_guess, rollout
+
+    env = make_env(task)
+    try:
+        guess = oracle_guess(task, theta)
+        env.reset(seed=100_003, options={"hidden": theta})
+        obs = env.observe("object")
+        wrist = env.render_segmentation("wrist")
+        result = rollout(env, guess, n_frames=16)
+        assert result.success
+        plan = result.frames[subsample_indices(16, N_PLAN_FRAMES)]
+        assert np.array_equal(plan[0], obs["rgb"])
+        decoded = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist)
+    finally:
+        env.close()
+    assert decoded.subgoals.shape == (N_PLAN_FRAMES, 3)
+    assert decoded.seconds["total"] < 2.0
+    if isinstance(guess, str):
+        assert decoded.guess == guess
+    else:
+        assert abs(decoded.guess - guess) < 0.02  # calibration tolerance: 0.075
