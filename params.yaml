@@ -72,9 +72,9 @@ train:
   val_every_n_steps: 300
   sample_every_n_steps: 600
   checkpoint_every_n_steps: 100
-  sr_steps: 300         # upsampler steps
-  sr_batch_size: 4
-  sr_base_channels: 32
+  sr_steps: 200         # upsampler steps (fp32 on CPU)
+  sr_batch_size: 2
+  sr_base_channels: 16
   num_workers: 0
   seed: 0
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]

@@ -245,11 +245,11 @@ class TrainParams:
     """Log sample GIFs (conditioned and null embedding) every N steps."""
     checkpoint_every_n_steps: int = field(default=100, metadata={"min": 1})
     """Write `last.ckpt` every N steps (an interrupted run resumes from it)."""
-    sr_steps: int = field(default=300, metadata={"min": 0})
+    sr_steps: int = field(default=200, metadata={"min": 0})
     """Training steps of the 32² → 128² upsampler (0: skip)."""
-    sr_batch_size: int = field(default=4, metadata={"min": 1})
+    sr_batch_size: int = field(default=2, metadata={"min": 1})
     """Clips per upsampler step."""
-    sr_base_channels: int = field(default=32, metadata={"min": 4})
+    sr_base_channels: int = field(default=16, metadata={"min": 4})
     """Upsampler width."""
     num_workers: int = field(default=0, metadata={"min": 0})
     """DataLoader workers (the clips are in memory: 0 is fastest on 2 cores)."""

@@ -60,7 +60,12 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
              len(dm.train_set), len(dm.val_set))
 
     logger = _mlflow_logger(p.mlflow_experiment, video_dir / "mlflow_run_id")
-    logger.log_hyperparams({"train": asdict(p), "n_params": n_params, "precision_resolved": precision})
+    try:
+        logger.log_hyperparams({"train": asdict(p), "n_params": n_params, "precision_resolved": precision})
+    except Exception as err:  # MLflow params are immutable: a resumed run whose params changed
+        log.warning("resuming MLflow run %s with changed params (%s); the run keeps its original params",
+                    logger.run_id, str(err).split(" for run ID")[0])
+        logger.experiment.set_tag(logger.run_id, "resumed_with_changed_params", "true")
     from lightning.pytorch.callbacks import ModelCheckpoint
 
     ckpt = ModelCheckpoint(dirpath=video_dir, filename="step{step:06d}", auto_insert_metric_name=False, every_n_train_steps=p.checkpoint_every_n_steps,
@@ -97,8 +102,12 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
         high = to_model(np.stack([resize_video(v, 4 * p.resolution) for v in train_full[pick]]))
         low = to_model(np.stack([resize_video(v, p.resolution) for v in train_full[pick]]))
         sr_data = torch.utils.data.TensorDataset(low, high)
-        # no logger: its hparams (lr) would clash with the video model's in the same MLflow run
-        sr_trainer = L.Trainer(max_steps=p.sr_steps, accelerator=p.accelerator, devices=1, precision=precision,
+        # no logger: its hparams (lr) would clash with the video model's in the same MLflow run.
+        # fp32: torch 2.13's CPU bf16 Conv3d backward at this shape aborts ("double free or
+        # corruption"), reproducible in isolation; the upsampler is small, so fp32 costs little.
+        sr_precision = "32-true" if precision == "bf16-mixed" and p.accelerator in ("auto", "cpu") \
+            and not torch.cuda.is_available() else precision
+        sr_trainer = L.Trainer(max_steps=p.sr_steps, accelerator=p.accelerator, devices=1, precision=sr_precision,
                                logger=False, enable_checkpointing=False, enable_model_summary=False)
         sr_trainer.fit(sr, torch.utils.data.DataLoader(sr_data, batch_size=p.sr_batch_size, shuffle=True, generator=gen))
         sr_loss = float(sr_trainer.callback_metrics.get("sr/loss", float("nan")))
