@@ -35,7 +35,10 @@ stages:
     cmd: python stages/collect.py --params params.yaml --out data/raw --report reports/collect/summary.json
     deps:
       - stages/collect.py
-      - ise/data
+      - ise/data/__init__.py
+      - ise/data/collect.py
+      - ise/data/shards.py
+      - ise/data/index.py
       - ise/envs
       - ise/params.py
       - ise/constants.py
@@ -54,7 +57,10 @@ stages:
     deps:
       - stages/encode.py
       - data/raw
-      - ise/data
+      - ise/data/__init__.py
+      - ise/data/embeddings.py
+      - ise/data/shards.py
+      - ise/data/index.py
       - ise/encoders
       - ise/envs
       - ise/eval
@@ -88,4 +94,46 @@ stages:
           persist: true
     metrics:
       - reports/train/metrics.json:
+          cache: false
+  evaluate:
+    cmd: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --state data/eval --out reports/eval
+    deps:
+      - stages/evaluate.py
+      - data/models
+      - data/embeddings
+      - data/raw
+      - ise/eval
+      - ise/planning
+      - ise/action
+      - ise/models
+      - ise/envs
+      - ise/data
+      - ise/encoders
+      - ise/params.py
+      - ise/tracking.py
+      - ise/constants.py
+    params:
+      - evaluate
+      - action
+    outs:
+      # persist: finished trials survive an interruption and are not rerun
+      - data/eval:
+          persist: true
+      - reports/eval:
+          cache: false
+  report:
+    cmd: python stages/report.py --params params.yaml --eval reports/eval --calibration reports/calibration/summary.json --out reports/tables
+    deps:
+      - stages/report.py
+      - reports/eval
+      - reports/calibration/summary.json
+      - ise/eval
+      - ise/envs
+      - ise/plots.py
+      - ise/params.py
+      - ise/constants.py
+    params:
+      - report
+    outs:
+      - reports/tables:
           cache: false

@@ -56,7 +56,9 @@ train:
   attention_levels: null
   batch_size: null
   max_steps: null
-  lr: 1.0e-4
+  lr: null              # Adam lr; null: the preset's (2e-4 default, 1e-4 paper)
+  state: pca            # embedding fed to the model: pca (unit-RMS PCA projection) | raw (encoder feature)
+  balance_tasks: true   # equal sampling probability per task
   ema_decay: 0.995
   p_drop_state: 0.5     # embedding -> null token with this probability in training
   p_drop_mode: 0.5      # mode -> null mode with this probability
@@ -97,3 +99,25 @@ action:
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   max_per_task: 240     # measurement: videos per task and split group (train fit / val+test report)
   degrade_size: 32      # measurement: frames down to 32^2 and back, the generator's resolution
+
+evaluate:
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection]  # SPEC §2 (also: attract)
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  n_trials: 10          # T per (variant, task); the same seeds and θ for every variant
+  max_attempts: 14      # M
+  seed_start: 200000    # trial seeds (disjoint from collection and calibration)
+  n_candidates: 2       # n for the variants that reject / attract
+  tau: 0.1              # retrieval temperature: p_i ~ exp(-d_i / tau)
+  retrieval_query: latest  # latest failed interaction | all of B_I
+  refine_steps: 20      # ours_refine: Adam steps on the embedding per replan (reference: 40-100)
+  refine_lr: 1.0e-3
+  refine_batch: 1       # noise/timestep draws per refinement step
+  reject_kernel: l2     # l2 on raw pixels | dinov2 (needs weights)
+  upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
+  workers: 2
+  gif_trials: 2         # trials per (variant, task) with GIFs in MLflow
+  mlflow_experiment: evaluate
+
+report:
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection]
+  reference: ours       # normalised overall divides by this variant's mean

@@ -44,6 +44,8 @@ __all__ = [
     "CalibrateParams",
     "CollectParams",
     "EncodeParams",
+    "EvaluateParams",
+    "ReportParams",
     "TrainParams",
     "EnvsParams",
     "ParamsError",
@@ -195,7 +197,7 @@ class TrainParams:
     with Lightning into `data/models/`. Size fields left `null` take the preset's value."""
 
     preset: Literal["default", "paper"] = "default"
-    """`default`: a 6.8M-parameter 3-level U-Net, batch 16, 1200 steps (≤ 30 min on a 2-core AMX CPU);
+    """`default`: a 6.8M-parameter 3-level U-Net, batch 16, 1500 steps (≤ 30 min on a 2-core AMX CPU);
     `paper`: base 128, mult (1, 2, 3, 4), 2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""
@@ -212,9 +214,15 @@ class TrainParams:
     batch_size: int | None = field(default=None, metadata={"min": 1})
     """Clips per step (preset: 16 / 128)."""
     max_steps: int | None = field(default=None, metadata={"min": 1})
-    """Optimiser steps (preset: 1200 / 12000)."""
-    lr: float = field(default=1e-4, metadata={"min": 0.0})
-    """Adam learning rate (paper: 1e-4)."""
+    """Optimiser steps (preset: 1500 / 12000)."""
+    lr: float | None = field(default=None, metadata={"min": 0.0})
+    """Adam learning rate (preset: 2e-4 / 1e-4, the paper's)."""
+    state: Literal["pca", "raw"] = "pca"
+    """State embedding fed to the model: `pca` (the task's PCA projection of the canonical video,
+    scaled to unit RMS per component) or `raw` (the encoder feature itself, as the reference)."""
+    balance_tasks: bool = True
+    """Draw training clips with equal probability per task (the default data has 14x more push-bar
+    than open-box clips); false: uniform over clips."""
     ema_decay: float = field(default=0.995, metadata={"min": 0.0, "max": 1.0})
     """EMA decay per step; EMA weights are used for sampling and val/loss."""
     p_drop_state: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
@@ -305,6 +313,66 @@ class ActionParams:
     degrade_size: int = field(default=32, metadata={"min": 8})
     """Measurement: side the ground-truth frames are downsampled to (area) and upsampled back from
     (bicubic), to mimic the video generator's resolution."""
+
+
+VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract")
+
+
+@section("evaluate")
+@dataclass(frozen=True)
+class EvaluateParams:
+    """Closed-loop replanning (SPEC §2) per method variant and task: `reports/eval/<variant>/<task>.json`,
+    an MLflow parent run per (variant, task) with a child run per trial."""
+
+    variants: list[str] = field(default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval",
+                                                         "ours_no_rejection"],
+                                metadata={"choices": VARIANTS, "min_len": 1})
+    """Method variants (SPEC §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract."""
+    tasks: list[str] = field(default_factory=lambda: list(TASKS), metadata={"choices": TASKS, "min_len": 1})
+    """Tasks evaluated."""
+    n_trials: int = field(default=10, metadata={"min": 1})
+    """T: trials per (variant, task); trial i uses seed `seed_start + i` and θ drawn from the evaluation
+    range with that seed, the same for every variant (paired comparisons)."""
+    max_attempts: int = field(default=14, metadata={"min": 1})
+    """M: attempts per trial; an unsolved trial counts as M − 1 replans (and as unsolved)."""
+    seed_start: int = field(default=200_000, metadata={"min": 0})
+    """First trial seed (collection uses object seeds < 100000, calibration 100000+)."""
+    n_candidates: int = field(default=2, metadata={"min": 1})
+    """n: candidate plans per replan for the variants that reject or attract (avdc and ours_no_rejection use 1)."""
+    tau: float = field(default=0.1, metadata={"min": 1e-6})
+    """Retrieval temperature τ: p_i ∝ exp(−d_i / τ) over the training videos' features."""
+    retrieval_query: Literal["latest", "all"] = "latest"
+    """Which failed interactions form the query: the latest (paper) or all of B_I (distances averaged)."""
+    refine_steps: int = field(default=20, metadata={"min": 0})
+    """Adam steps on the embedding per replan (`ours_refine`; the reference used 40-100; on 2 CPU cores
+    40 steps × 4 draws cost ~25 s per replan, so the default is 20 × 1)."""
+    refine_lr: float = field(default=1e-3, metadata={"min": 0.0})
+    """Adam learning rate of refinement (paper: 1e-3)."""
+    refine_batch: int = field(default=1, metadata={"min": 1})
+    """Noise / timestep draws per refinement step (the loss averages over them)."""
+    reject_kernel: Literal["l2", "dinov2"] = "l2"
+    """K of the rejection module: L2 on raw pixels, or DINOv2 cosine (needs DINOv2 weights: encode.weights)."""
+    upsample: bool = True
+    """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""
+    workers: int = field(default=2, metadata={"min": 1})
+    """Parallel worker processes (each runs torch with one thread)."""
+    gif_trials: int = field(default=2, metadata={"min": 0})
+    """Trials per (variant, task) whose plans and executions are logged as GIFs to MLflow."""
+    mlflow_experiment: str = field(default="evaluate", metadata={"min_len": 1})
+    """MLflow experiment of the evaluation runs."""
+
+
+@section("report")
+@dataclass(frozen=True)
+class ReportParams:
+    """The regenerated tables (`reports/tables/`): Table 1 and the runtime table beside the paper's."""
+
+    variants: list[str] = field(default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval",
+                                                         "ours_no_rejection"],
+                                metadata={"choices": VARIANTS, "min_len": 1})
+    """Rows of Table 1, in order."""
+    reference: str = field(default="ours", metadata={"choices": VARIANTS})
+    """Normalised overall: each task's mean divided by this variant's mean (paper: ours = 1.00)."""
 
 
 # --- loading ---------------------------------------------------------------------------------------

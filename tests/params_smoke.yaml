@@ -56,6 +56,8 @@ train:
   batch_size: 4
   max_steps: 6
   lr: 1.0e-4
+  state: pca
+  balance_tasks: true
   ema_decay: 0.995
   p_drop_state: 0.5
   p_drop_mode: 0.5
@@ -96,3 +98,25 @@ action:
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   max_per_task: 2
   degrade_size: 32
+
+evaluate:
+  variants: [avdc, ours, ours_refine]
+  tasks: [open_box, push_bar]
+  n_trials: 2
+  max_attempts: 2
+  seed_start: 200000
+  n_candidates: 2
+  tau: 0.1
+  retrieval_query: latest
+  refine_steps: 2
+  refine_lr: 1.0e-3
+  refine_batch: 1
+  reject_kernel: l2
+  upsample: true
+  workers: 2
+  gif_trials: 1
+  mlflow_experiment: evaluate-smoke
+
+report:
+  variants: [avdc, ours, ours_refine]
+  reference: ours

@@ -34,6 +34,7 @@ def _covered(module: str, deps: list[str]) -> bool:
 def test_every_stage_is_a_script_named_after_it_with_its_imports_as_deps():
     stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     assert stages, "dvc.yaml has no stages"
+    outs = {next(iter(o)) if isinstance(o, dict) else o for st in stages.values() for o in st.get("outs", [])}
     for name, stage in stages.items():
         script = f"stages/{name}.py"
         assert (ROOT / script).exists(), f"stage {name}: {script} is missing"
@@ -43,4 +44,4 @@ def test_every_stage_is_a_script_named_after_it_with_its_imports_as_deps():
         for module in _ise_imports(ROOT / script):
             assert _covered(module, deps), f"stage {name} imports {module} but dvc.yaml deps do not cover it"
         for dep in deps:
-            assert (ROOT / dep).exists() or dep.startswith("data/"), f"stage {name}: dep {dep} does not exist"
+            assert (ROOT / dep).exists() or dep in outs, f"stage {name}: dep {dep} is neither a file nor a stage's output"

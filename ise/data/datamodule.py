@@ -4,7 +4,8 @@ Each episode of the WebDataset shards (read and validated through the index) bec
 frames subsampled to 8 (first + 7 future; ``ise.encoders.subsample_indices``), area-downsampled to
 ``resolution``², kept in memory as uint8 (the default data is ~90 MB at 32²). Per clip: the task id,
 the object's canonical embedding (``data/embeddings/<encoder>/<task>.npz``; objects without a
-successful video have none) and the success flag, from which the module draws the mode token.
+successful video have none; :func:`model_states` says which form the model sees) and the success flag,
+from which the module draws the mode token.
 
 Batch layout: ``video`` float (b, 8, 3, r, r) in [−1, 1]; ``task`` (b,) long; ``state`` (b, D) float;
 ``has_state`` (b,) bool; ``success`` (b,) bool.
@@ -40,6 +41,21 @@ def to_uint8(video: torch.Tensor) -> np.ndarray:
     return ((video.float().clamp(-1, 1) + 1) * 127.5).round().byte().movedim(-3, -1).cpu().numpy()
 
 
+def model_states(emb: dict, kind: str = "pca") -> np.ndarray:
+    """The model's state vectors per object (rows aligned with ``emb["object_ids"]``).
+
+    ``pca``: the canonical video's PCA projection (L2-normalised rows) times √k, so each of the k
+    components has unit RMS, the scale a linear layer's default init expects. ``raw``: the encoder
+    feature itself, as the reference. Retrieval and refinement work in this same space.
+    """
+    if kind == "pca":
+        z = np.asarray(emb["canonical_pca"], dtype=np.float32)
+        return z * np.float32(np.sqrt(z.shape[1]))
+    if kind == "raw":
+        return np.asarray(emb["canonical"], dtype=np.float32)
+    raise ValueError(f"unknown state kind {kind!r}: expected 'pca' or 'raw'")
+
+
 class ClipSet(torch.utils.data.Dataset):
     """In-memory clips of one split."""
 
@@ -63,7 +79,7 @@ class ClipSet(torch.utils.data.Dataset):
 
 
 def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str], resolution: int,
-               n_frames: int = 8, keep_full: bool = False) -> tuple[ClipSet, np.ndarray | None]:
+               n_frames: int = 8, keep_full: bool = False, state: str = "pca") -> tuple[ClipSet, np.ndarray | None]:
     """Clips of ``split`` for ``tasks``; with ``keep_full`` also the 8 subsampled frames at full size."""
     from ise.data.embeddings import load_embeddings
     from ise.data.index import load_frames, read_index
@@ -77,7 +93,7 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
     states, state_of = [], {}
     for task in tasks:
         emb = load_embeddings(Path(emb_dir) / f"{task}.npz")
-        for obj, vec in zip(emb["object_ids"], emb["canonical"]):
+        for obj, vec in zip(emb["object_ids"], model_states(emb, state)):
             state_of[(task, int(obj))] = len(states)
             states.append(vec)
     dims = {v.shape[0] for v in states}
@@ -103,19 +119,34 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
     return clips, (np.stack(full) if keep_full else None)
 
 
+def task_balanced_weights(task: np.ndarray) -> np.ndarray:
+    """Per-clip sampling weights that give every task the same total probability."""
+    counts = np.bincount(task)
+    return 1.0 / counts[task]
+
+
 def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
-                    num_workers: int = 0, seed: int = 0):
-    """A LightningDataModule with the train split for fitting and the val split for val/loss."""
+                    num_workers: int = 0, seed: int = 0, state: str = "pca", balance_tasks: bool = False):
+    """A LightningDataModule with the train split for fitting and the val split for val/loss.
+
+    ``balance_tasks``: training clips are drawn with replacement, each task equally likely.
+    """
     import lightning as L
 
     class VideoDataModule(L.LightningDataModule):
         def setup(self, stage: str | None = None) -> None:
             if not hasattr(self, "train_set"):
-                self.train_set, _ = load_clips(raw, emb_dir, "train", tasks, resolution)
-                self.val_set, _ = load_clips(raw, emb_dir, "val", tasks, resolution)
+                self.train_set, _ = load_clips(raw, emb_dir, "train", tasks, resolution, state=state)
+                self.val_set, _ = load_clips(raw, emb_dir, "val", tasks, resolution, state=state)
 
         def train_dataloader(self):
             g = torch.Generator().manual_seed(seed)
+            if balance_tasks:
+                w = torch.as_tensor(task_balanced_weights(self.train_set.task), dtype=torch.double)
+                sampler = torch.utils.data.WeightedRandomSampler(w, len(w), replacement=True, generator=g)
+                return torch.utils.data.DataLoader(self.train_set, batch_size=batch_size, sampler=sampler,
+                                                   drop_last=True, num_workers=num_workers,
+                                                   persistent_workers=num_workers > 0)
             return torch.utils.data.DataLoader(self.train_set, batch_size=batch_size, shuffle=True, drop_last=True,
                                                num_workers=num_workers, generator=g, persistent_workers=num_workers > 0)
 

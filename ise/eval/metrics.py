@@ -43,3 +43,27 @@ def retrieval_quality(emb: dict[str, np.ndarray], taus: list[float], continuous:
             "entropy_ratio": float((-(p * np.log(np.maximum(p, 1e-300))).sum(1) / np.log(p.shape[1])).mean()),
         }
     return out
+
+
+def replans_summary(replans, solved, max_attempts: int) -> dict:
+    """Replans until success (SPEC §5) over trials.
+
+    ``replans``: per trial the 0-based index of the successful attempt, M − 1 for an unsolved trial
+    (paper-compatible); ``solved``: per trial whether any attempt succeeded. Returns the mean ± s.e.,
+    the success rate within M, the unsolved count and the share solved within k replans, k = 0..M−1.
+    """
+    from ise.eval.video import mean_sem
+
+    r, ok = np.asarray(replans, dtype=float), np.asarray(solved, dtype=bool)
+    if len(r) == 0 or len(r) != len(ok):
+        raise ValueError(f"need one replans count and one solved flag per trial, got {len(r)} and {len(ok)}")
+    if ((r < 0) | (r > max_attempts - 1)).any() or (r[~ok] != max_attempts - 1).any():
+        raise ValueError(f"replans must lie in [0, {max_attempts - 1}], and be {max_attempts - 1} when unsolved")
+    mean, sem = mean_sem(r)
+    return {
+        "n_trials": int(len(r)), "max_attempts": int(max_attempts),
+        "replans_mean": mean, "replans_sem": sem,
+        "success_rate": float(ok.mean()), "unsolved": int((~ok).sum()),
+        "replans": [int(x) for x in r], "solved": [bool(x) for x in ok],
+        "success_within_k": [float((ok & (r <= k)).mean()) for k in range(max_attempts)],
+    }

@@ -25,7 +25,7 @@ from ise.models.upsampler import Upsampler
 class VideoDiffusionModule(L.LightningModule):
     def __init__(self, unet: dict, lr: float = 1e-4, ema_decay: float = 0.995, p_drop_state: float = 0.5,
                  p_drop_mode: float = 0.5, num_timesteps: int = 100, sampling_steps: int = 25,
-                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0):
+                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0, data: dict | None = None):
         super().__init__()
         self.save_hyperparameters()
         self.net = VideoUNet(UNetConfig(**unet))
@@ -73,7 +73,12 @@ class VideoDiffusionModule(L.LightningModule):
         def model_fn(x, tt):
             return self.ema(x, first, tt, batch["task"], batch["state"], batch["has_state"], mode)
 
+        def null_fn(x, tt):  # the same clip with the null embedding: how much the model uses e
+            return self.ema(x, first, tt, batch["task"], None, None, mode)
+
         self.log("val/loss", self.diffusion.loss(model_fn, x0, t, noise).mean(), prog_bar=True,
+                 batch_size=video.shape[0])
+        self.log("val/loss_null_state", self.diffusion.loss(null_fn, x0, t, noise).mean(),
                  batch_size=video.shape[0])
 
     def configure_optimizers(self):

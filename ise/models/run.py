@@ -36,6 +36,33 @@ def _devices(text: str):
     return [int(x) for x in text.split(",")] if "," in text else int(text)
 
 
+# params that may change between an interrupted run and its resumption (schedule, hardware, logging);
+# any other change makes the old checkpoint a different model
+RESUMABLE = {"max_steps", "val_every_n_steps", "sample_every_n_steps", "checkpoint_every_n_steps", "sr_steps",
+             "sr_batch_size", "sr_base_channels", "num_workers", "accelerator", "devices", "strategy",
+             "num_nodes", "precision", "mlflow_experiment"}
+
+
+def _set_aside_if_incompatible(p, video_dir: Path) -> None:
+    """Keep `video_dir` for resuming only if its model params match ``p``; else move it aside (not delete)."""
+    saved = video_dir / "params.json"
+    now = {k: v for k, v in json.loads(json.dumps(asdict(p))).items() if k not in RESUMABLE}
+    if video_dir.exists() and (video_dir / "last.ckpt").exists():
+        old = json.loads(saved.read_text()) if saved.exists() else None
+        old = {k: v for k, v in old.items() if k not in RESUMABLE} if old is not None else None
+        if old != now:
+            n = 1
+            while video_dir.with_name(f"{video_dir.name}.prev-{n}").exists():
+                n += 1
+            dest = video_dir.with_name(f"{video_dir.name}.prev-{n}")
+            changed = sorted(k for k in now if old is None or old.get(k) != now[k])
+            log.warning("model params changed since %s was written (%s): moved it to %s and training from "
+                        "scratch in a new MLflow run", video_dir / "last.ckpt", ", ".join(changed), dest)
+            video_dir.rename(dest)
+    video_dir.mkdir(parents=True, exist_ok=True)
+    saved.write_text(json.dumps(asdict(p), indent=1, sort_keys=True) + "\n")
+
+
 def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     import lightning as L
 
@@ -48,13 +75,17 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     torch.set_flush_denormal(True)
     video_dir, sr_dir = out / "video", out / "upsampler"
     precision = resolve_precision(p.precision, p.accelerator)
-    dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed)
+    _set_aside_if_incompatible(p, video_dir)
+    dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
+                         p.balance_tasks)
     dm.setup()
     state_dim = dm.train_set.states.shape[1]
     unet = {"base_channels": p.base_channels, "channel_mult": tuple(p.channel_mult), "num_res_blocks": p.num_res_blocks,
             "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": 5}
+    # the planner reads these back from the checkpoint to build its state vectors the same way
+    data_info = {"state": p.state, "encoder": p.encoder, "resolution": p.resolution, "tasks": list(p.tasks)}
     module = VideoDiffusionModule(unet, p.lr, p.ema_decay, p.p_drop_state, p.p_drop_mode, p.num_timesteps,
-                                  p.sampling_steps, p.min_snr_gamma, p.guidance_scale)
+                                  p.sampling_steps, p.min_snr_gamma, p.guidance_scale, data_info)
     n_params = sum(x.numel() for x in module.net.parameters())
     log.info("video model: %.2fM parameters, precision %s, %d train / %d val clips", n_params / 1e6, precision,
              len(dm.train_set), len(dm.val_set))
@@ -92,11 +123,12 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     # ---------------------------------------------------------------- upsampler
     sr = UpsamplerModule(p.sr_base_channels)
     sr_loss = None
-    heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True)
+    heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True,
+                                        state=p.state)
     if p.sr_steps > 0:
         from ise.data.datamodule import resize_video, to_model
 
-        train_full = load_clips(raw, emb_dir, "train", p.tasks, p.resolution, keep_full=True)[1]
+        train_full = load_clips(raw, emb_dir, "train", p.tasks, p.resolution, keep_full=True, state=p.state)[1]
         gen = torch.Generator().manual_seed(p.seed)
         pick = torch.randperm(len(train_full), generator=gen)[: max(p.sr_batch_size * 50, 64)].tolist()
         high = to_model(np.stack([resize_video(v, 4 * p.resolution) for v in train_full[pick]]))
@@ -121,6 +153,8 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     metrics = {
         "train/loss": train_loss,
         "val/loss": float(val["val/loss"]),
+        # the same val clips, noise and timesteps with the null embedding: > val/loss iff e is used
+        "val/loss_null_state": float(val["val/loss_null_state"]),
         "samples_per_s": samples_per_s,
         "fit_seconds": round(fit_seconds, 1),
         "steps": trainer.global_step,

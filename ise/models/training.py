@@ -97,6 +97,7 @@ def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int =
             seen.add(key)
             keep.append(i)
     res = {"cond": [], "null": [], "cond_ssim": [], "null_ssim": [], "cond_128": [], "null_128": []}
+    tasks = [int(clips.task[i]) for i in keep]
     module.eval()
     for s in range(0, len(keep), batch):
         items = [clips[i] for i in keep[s : s + batch]]
@@ -122,6 +123,16 @@ def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int =
             summary[k] = {"mean": m, "sem": e}
     diff = np.array(res["cond"]) - np.array(res["null"])
     summary["cond_minus_null"] = dict(zip(("mean", "sem"), mean_sem(diff)))
+    from ise.constants import TASKS
+
+    summary["per_task"] = {}
+    for k in sorted(set(tasks)):
+        sel = np.array(tasks) == k
+        row = {"n_objects": int(sel.sum())}
+        for name in ("cond", "null"):
+            row[name] = float(np.mean(np.array(res[name])[sel]))
+        row["cond_minus_null"], row["cond_minus_null_sem"] = mean_sem(diff[sel])
+        summary["per_task"][TASKS[k]] = row
     return summary
 
 

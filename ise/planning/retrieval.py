@@ -51,3 +51,52 @@ def retrieval_probs(query: np.ndarray, database: np.ndarray, tau: float, distanc
 def sample_entries(probs: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """n entry indices per query row (with replacement, as the paper's multinomial)."""
     return np.stack([rng.choice(probs.shape[1], size=n, replace=True, p=row) for row in np.atleast_2d(probs)])
+
+
+class Retriever:
+    """The Retrieval Module of one task over its *training* videos (successes and failures).
+
+    Built from ``data/embeddings/<encoder>/<task>.npz`` (per-episode PCA features, split, object and θ,
+    the PCA itself and the canonical embedding per object) and the model's state vectors per object
+    (``states``, rows aligned with the npz's ``object_ids``: see :func:`ise.data.datamodule.model_states`).
+    A query video is encoded with the same encoder E and projected with the same PCA as the database.
+    """
+
+    def __init__(self, emb: dict, encoder, states: np.ndarray, n_frames: int = 8):
+        train = np.asarray(emb["split"]) == "train"
+        if not train.any():
+            raise ValueError("the embeddings have no training videos to retrieve from")
+        self.database = np.asarray(emb["pca"])[train]
+        self.entry_object = np.asarray(emb["object_id"])[train]
+        self.entry_hidden = np.asarray(emb["hidden"])[train]
+        self.distance = str(emb["distance"])
+        self.mean, self.components = np.asarray(emb["pca_mean"]), np.asarray(emb["pca_components"])
+        self.object_row = {int(o): i for i, o in enumerate(emb["object_ids"])}
+        missing = sorted({int(o) for o in self.entry_object} - set(self.object_row))
+        if missing:
+            raise ValueError(f"training objects {missing[:5]} have no canonical embedding (no success video)")
+        self.states, self.encoder, self.n_frames = states, encoder, n_frames
+
+    def features(self, videos: np.ndarray) -> np.ndarray:
+        """uint8 (Q, T, H, W, 3) interaction videos → (Q, k) PCA features, as the database's."""
+        from ise.encoders import subsample_indices
+
+        sub = videos[:, subsample_indices(videos.shape[1], self.n_frames)]
+        z = (self.encoder.encode(sub) - self.mean) @ self.components.T
+        return z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), 1e-12)
+
+    def probs(self, videos: np.ndarray, tau: float) -> np.ndarray:
+        """p over the database entries given the failed interactions ``videos``: the query is their
+        mean distance to each entry (one video: the paper's latest failed interaction)."""
+        d = distances(self.features(videos), self.database, self.distance).mean(axis=0, keepdims=True)
+        logits = -d / tau
+        p = np.exp(logits - logits.max())
+        return (p / p.sum())[0]
+
+    def sample(self, videos: np.ndarray, n: int, tau: float, rng: np.random.Generator) -> dict:
+        """n sampled entries → their objects' state vectors (n, D), and for logging the entries' θ."""
+        p = self.probs(videos, tau)
+        entries = sample_entries(p[None], n, rng)[0]
+        rows = [self.object_row[int(self.entry_object[i])] for i in entries]
+        return {"states": self.states[rows], "entries": entries, "hidden": self.entry_hidden[entries],
+                "best_entry": int(np.argmax(p)), "best_object_row": self.object_row[int(self.entry_object[np.argmax(p)])]}

@@ -66,6 +66,33 @@ def test_collect_then_encode(tmp_path):
     assert len(client.search_runs([exp.experiment_id])) == 1
     assert any(a.path == "samples" for a in client.list_artifacts(run_id.strip()))
 
+    # closed-loop evaluation on the tiny model, then a rerun that finds every trial done
+    ev = ["stages/evaluate.py", "--params", "tests/params_smoke.yaml", "--models", str(models), "--embeddings",
+          str(emb), "--raw", str(raw), "--state", str(tmp_path / "eval_state"), "--out", str(tmp_path / "eval")]
+    _run(ev, tmp_path)
+    for variant in ("avdc", "ours", "ours_refine"):
+        for task in ("open_box", "push_bar"):
+            r = json.loads((tmp_path / "eval" / variant / f"{task}.json").read_text())
+            assert r["n_trials"] == 2 and 0 <= r["replans_mean"] <= 1 and len(r["success_within_k"]) == 2
+            assert r["seconds_per_replan"]["ddim"] > 0 and r["seconds_per_replan"]["execute"] > 0
+    (setting,) = (tmp_path / "eval_state").iterdir()
+    lines = (setting / "ours" / "push_bar.jsonl").read_text().splitlines()
+    assert len(lines) == 2
+    exp = client.get_experiment_by_name("evaluate-smoke")
+    runs = client.search_runs([exp.experiment_id])
+    parents = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
+    assert len(parents) == 6 and len(runs) == 6 + 6 * 2
+    child = next(r for r in runs if r.info.run_name == "ours/push_bar/trial000")
+    assert any(a.path == "gifs" for a in client.list_artifacts(child.info.run_id))
+    _run(ev, tmp_path)  # resumes: nothing left to run, no trial repeated
+    assert (setting / "ours" / "push_bar.jsonl").read_text().splitlines() == lines
+    assert len(client.search_runs([exp.experiment_id])) == len(runs)
+
+    _run(["stages/report.py", "--params", "tests/params_smoke.yaml", "--eval", str(tmp_path / "eval"),
+          "--calibration", "reports/calibration/summary.json", "--out", str(tmp_path / "tables")], tmp_path)
+    table = (tmp_path / "tables" / "main.md").read_text()
+    assert "ours" in table and (tmp_path / "tables" / "success_within_k.png").exists()
+
     # a corrupt shard: encode fails naming the shard and the command that regenerates it
     shard = raw / "open_box" / "open_box-00001.tar"
     shard.write_bytes(shard.read_bytes()[:500])

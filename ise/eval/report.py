@@ -1,0 +1,312 @@
+"""The regenerated tables (SPEC §5, §6): Table 1, runtime per replan and success within k, beside the paper's.
+
+Inputs are the evaluate stage's `reports/eval/<variant>/<task>.json` and the calibration summary (for
+the information floor). `summarise` computes every number once into a JSON-able dict; the renderers
+(`main_markdown`, `main_latex`, `runtime_markdown`, `plot_success_within_k`) only format it, so the
+stage's `summary.json` holds exactly what the tables show. A missing file leaves its cells "–" and is
+listed under `missing`; no number is ever filled in for it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ise.constants import DISCRETE_TASKS, REPLANS_MEAN, REPLANS_SEM, SECONDS_PER_REPLAN, SUCCESS_RATE, TASKS
+from ise.envs import get_spec, oracle_guess
+from ise.eval import paper
+from ise.plots import _plt
+
+MISSING = "–"
+RATIO = ("avdc", "ours")
+"""The method ratio printed per task (the paper's overall AVDC / Ours is 1.31)."""
+COMPONENTS = ("retrieve", "refine", "ddim", "upsample", "reject", "action", "execute", "total")
+"""Keys of `seconds_per_replan`, in table order. `total` is planning time per replan, execution left out,
+like the paper's total."""
+PAPER_COMPONENT = {"flow": "action"}
+"""The paper's runtime keys under our names (its flow is our action module: flow + fit)."""
+RUNTIME_COLUMNS = ("retrieve", "refine", "retrieve+refine", "ddim", "upsample", "reject", "action", "execute",
+                   "total", "total_over_avdc")
+CELL_KEYS = (REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE, "n_trials", "unsolved", "max_attempts")
+
+
+def load_results(eval_dir: Path, variants: Sequence[str], tasks: Sequence[str] = TASKS
+                 ) -> tuple[dict[str, dict[str, dict]], list[str]]:
+    """Read `<eval_dir>/<variant>/<task>.json`.
+
+    Returns:
+        results: variant → task → the record, only for files that exist.
+        missing: `<variant>/<task>.json` of every absent file, in table order.
+    """
+    results: dict[str, dict[str, dict]] = {v: {} for v in variants}
+    missing = []
+    for v in variants:
+        for t in tasks:
+            path = Path(eval_dir) / v / f"{t}.json"
+            if not path.exists():
+                missing.append(f"{v}/{t}.json")
+                continue
+            record = json.loads(path.read_text())
+            if (record.get("variant"), record.get("task")) != (v, t):
+                raise ValueError(f"{path} holds variant {record.get('variant')!r} task {record.get('task')!r}")
+            results[v][t] = record
+    return results, missing
+
+
+def information_floor(calibration: dict | None, tasks: Sequence[str] = TASKS) -> dict[str, dict]:
+    """Information-theoretic floor of replans per task (SPEC §5), with its inputs.
+
+    Discrete tasks (two modes, uninformative first frame): 0.5, the first guess is right half the time
+    and one failure reveals the mode. Continuous tasks: with sign feedback after each failure, a perfect
+    agent bisects. After k failures the correct guess lies in an interval of width R / 2^k, and a guess
+    inside it succeeds for sure once R / 2^k ≤ w, so floor = max(0, log2(R / w)), where
+
+    - R = the span of correct guesses, max − min of `oracle_guess(task, θ)` over θ on a 201-point grid of
+      the evaluation range [eval_low, eval_high]. This is not the policy's clip range guess_low..guess_high,
+      which is wider than any correct guess (slide brick: 0.044 m of correct heights vs 0.107 m) and would
+      give a higher, not-a-floor value.
+    - w = hi − lo of the calibration's `tolerance_band`: the guess errors around the correct guess that
+      still succeed, in the guess's units (2 · `tolerance` if the band is absent).
+
+    Returns:
+        task → {"floor": replans or None, "range": R, "band": w}. `floor` is None where the calibration
+        has no band for a continuous task or the band is empty (the correct guess itself fails).
+    """
+    out = {}
+    for task in tasks:
+        if task in DISCRETE_TASKS:
+            out[task] = {"floor": 0.5, "range": None, "band": None}
+            continue
+        spec = get_spec(task)
+        guesses = [oracle_guess(task, th) for th in np.linspace(spec.eval_low, spec.eval_high, 201)]
+        span = float(max(guesses) - min(guesses))
+        r = (calibration or {}).get(task, {})
+        if r.get("tolerance_band") is not None:
+            band = float(r["tolerance_band"][1] - r["tolerance_band"][0])
+        else:
+            band = 2.0 * r["tolerance"] if r.get("tolerance") is not None else None
+        floor = max(0.0, math.log2(span / band)) if band else None
+        out[task] = {"floor": floor, "range": span, "band": band}
+    return out
+
+
+def _mean(values: list[float]) -> float | None:
+    return float(np.mean(values)) if values else None
+
+
+def _runtime(records: dict[str, dict]) -> dict | None:
+    """Seconds per replan by component, averaged over the tasks in `records`, plus retrieve+refine."""
+    if not records:
+        return None
+    sec = [r[SECONDS_PER_REPLAN] for r in records.values()]
+    keys = [k for k in COMPONENTS if any(k in s for s in sec)]
+    out = {k: _mean([s[k] for s in sec if k in s]) for k in keys}
+    if "retrieve" in out and "refine" in out:
+        out["retrieve+refine"] = out["retrieve"] + out["refine"]
+    return out
+
+
+def summarise(results: dict[str, dict[str, dict]], missing: list[str], variants: Sequence[str], reference: str,
+              calibration: dict | None, tasks: Sequence[str] = TASKS) -> dict:
+    """Every number of the tables, JSON-able (None where an input is missing).
+
+    `all_normalised` = mean over tasks of (variant mean / `reference` mean on that task), as in the
+    paper; None unless both have all tasks (a mean over fewer tasks would not be the paper's number).
+    """
+    def normalised(num: str, den: str) -> float | None:
+        a, b = results.get(num, {}), results.get(den, {})
+        if not all(t in a and t in b for t in tasks):
+            return None
+        return _mean([a[t][REPLANS_MEAN] / b[t][REPLANS_MEAN] for t in tasks])
+
+    table1 = {}
+    for v in variants:
+        row = paper.table1_row(v)
+        table1[v] = {
+            "tasks": {t: {k: results[v][t][k] for k in CELL_KEYS} if t in results[v] else None for t in tasks},
+            "all_normalised": normalised(v, reference),
+            "paper": None if row is None else {"label": row[0], "tasks": row[1], "all_normalised": row[2]},
+        }
+    paper_only = {m: {"tasks": paper.TABLE1[m], "all_normalised": paper.TABLE1_OVERALL[m]}
+                  for m in paper.TABLE1 if m not in paper.TABLE1_METHOD.values()}
+
+    num, den = RATIO
+    ratio_measured = {t: results[num][t][REPLANS_MEAN] / results[den][t][REPLANS_MEAN]
+                      if t in results.get(num, {}) and t in results.get(den, {}) else None for t in tasks}
+    ratio_measured["all"] = normalised(num, den)
+    pnum, pden = paper.TABLE1_METHOD[num], paper.TABLE1_METHOD[den]
+    ratio_paper = {t: paper.TABLE1[pnum][t][0] / paper.TABLE1[pden][t][0] for t in tasks}
+    ratio_paper["all"] = paper.TABLE1_OVERALL[pnum] / paper.TABLE1_OVERALL[pden]
+
+    runtime = {}
+    for v in variants:
+        method = paper.RUNTIME_METHOD.get(v)
+        paper_rt = None if method is None else {
+            "label": method, **{PAPER_COMPONENT.get(k, k): s for k, s in paper.RUNTIME[method].items()},
+            "total_over_avdc": paper.RUNTIME[method]["total"] / paper.RUNTIME["AVDC"]["total"]}
+        runtime[v] = {"measured": _runtime(results[v]), "n_tasks": len(results[v]), "paper": paper_rt}
+    base = (runtime.get("avdc") or {}).get("measured")
+    for v in variants:
+        if runtime[v]["measured"] is not None and base and base["total"] > 0:
+            runtime[v]["measured"]["total_over_avdc"] = runtime[v]["measured"]["total"] / base["total"]
+
+    return {
+        "tasks": list(tasks), "variants": list(variants), "reference": reference, "table1": table1,
+        "paper_only": paper_only, "ratio": {"pair": list(RATIO), "measured": ratio_measured, "paper": ratio_paper},
+        "floor": information_floor(calibration, tasks), "runtime": runtime, "missing": list(missing),
+        "success_within_k": {v: {t: r.get("success_within_k") for t, r in results[v].items()} for v in variants},
+    }
+
+
+# --- rendering -------------------------------------------------------------------------------------
+
+
+def _num(x: float | None, fmt: str = "{:.2f}") -> str:
+    return MISSING if x is None else fmt.format(x)
+
+
+def _pm(mean: float, sem: float | None, pm: str) -> str:
+    return f"{mean:.2f}" if sem is None else f"{mean:.2f}{pm}{sem:.2f}"
+
+
+def _rows(s: dict, pm: str, pct: str) -> list[list[str]]:
+    """Table 1 body: per variant its row and the paper's, then paper-only methods, then the floor."""
+    rows = []
+    for v, r in s["table1"].items():
+        cells = [MISSING if c is None
+                 else f"{_pm(c[REPLANS_MEAN], c[REPLANS_SEM], pm)} ({100 * c[SUCCESS_RATE]:.0f}{pct})"
+                 for c in r["tasks"].values()]
+        rows.append([v, *cells, _num(r["all_normalised"])])
+        if r["paper"] is not None:
+            p = r["paper"]
+            rows.append([f"paper: {p['label']}", *(_pm(*p["tasks"][t], pm) for t in s["tasks"]),
+                         _num(p["all_normalised"])])
+    for m, p in s["paper_only"].items():
+        rows.append([f"paper: {m}", *(_pm(*p["tasks"][t], pm) for t in s["tasks"]), _num(p["all_normalised"])])
+    rows.append(["information floor", *(_num(s["floor"][t]["floor"]) for t in s["tasks"]), ""])
+    return rows
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = [header, ["---"] * len(header), *rows]
+    return "\n".join("| " + " | ".join(line) + " |" for line in lines) + "\n"
+
+
+def _missing_md(missing: list[str]) -> str:
+    if not missing:
+        return "All evaluation files present.\n"
+    return "Missing evaluation files (their cells show –):\n\n" + "".join(f"- `{m}`\n" for m in missing)
+
+
+def _trials_note(s: dict) -> str:
+    cells = [c for r in s["table1"].values() for c in r["tasks"].values() if c is not None]
+    n = sorted({c["n_trials"] for c in cells})
+    m = sorted({c["max_attempts"] for c in cells})
+    return (f"Ours: n = {', '.join(map(str, n)) or MISSING} trials per cell, M = {', '.join(map(str, m)) or MISSING}; "
+            f"paper: {paper.TRIALS_PER_TASK} trials per task, M = 14.")
+
+
+def main_markdown(s: dict) -> str:
+    """`main.md`: Table 1 with the paper's rows, the AVDC / Ours ratio, the floor's inputs and what is missing."""
+    header = ["variant", *(t.replace("_", " ") for t in s["tasks"]), "all (normalised)"]
+    num, den = s["ratio"]["pair"]
+    ratio_rows = [[src, *(_num(s["ratio"][src][t]) for t in [*s["tasks"], "all"])] for src in ("measured", "paper")]
+    floor_rows = [[t.replace("_", " "), _num(f["range"], "{:.4g}"), _num(f["band"], "{:.4g}"), _num(f["floor"])]
+                  for t, f in s["floor"].items()]
+    return "\n".join([
+        "# Table 1: replans until success",
+        "",
+        "Mean ± standard error over trials (0-based: first-attempt success = 0; an unsolved trial counts "
+        "M − 1), success rate within M in brackets. `paper:` rows are the paper's Table 1 (Attract: its "
+        f"ablation table). All (normalised): mean over tasks of mean / `{s['reference']}` mean. "
+        + _trials_note(s),
+        "",
+        _md_table(header, _rows(s, " ± ", " %")),
+        f"## Ratio {num} / {den} per task",
+        "",
+        "Our suite is our own implementation: the orderings and ratios between methods are what we compare.",
+        "",
+        _md_table(["source", *(t.replace("_", " ") for t in s["tasks"]), "all"], ratio_rows),
+        "## Information floor (SPEC §5)",
+        "",
+        "Two-mode tasks: 0.5. Continuous tasks: log2(R / w), bisection with sign feedback; R = span of "
+        "correct guesses over the evaluation θ range, w = width of the calibrated tolerance band "
+        "(guess units).",
+        "",
+        _md_table(["task", "R", "w", "floor"], floor_rows),
+        _missing_md(s["missing"]),
+    ])
+
+
+def _tex(text: str) -> str:
+    return text.replace("%", r"\%").replace("_", r"\_").replace("&", r"\&").replace(MISSING, "--")
+
+
+def main_latex(s: dict) -> str:
+    """`main.tex`: Table 1 as a booktabs tabular (paper rows in italics)."""
+    header = ["variant", *(t.replace("_", " ") for t in s["tasks"]), "all (norm.)"]
+    body = []
+    for row in _rows(s, r" $\pm$ ", "%"):
+        cells = [_tex(c) for c in row]
+        if row[0].startswith("paper: "):
+            cells = [rf"\textit{{{c}}}" if c else c for c in cells]
+        body.append(" & ".join(cells) + r" \\")
+    return "\n".join([
+        r"% Table 1, regenerated: replans until success (mean $\pm$ s.e., success within M in brackets).",
+        r"% Needs \usepackage{booktabs}.",
+        rf"\begin{{tabular}}{{l{'c' * (len(header) - 1)}}}",
+        r"\toprule",
+        " & ".join(header) + r" \\",
+        r"\midrule",
+        *body,
+        r"\bottomrule",
+        r"\end{tabular}",
+        "",
+    ])
+
+
+def runtime_markdown(s: dict) -> str:
+    """`runtime.md`: seconds per replan by component, averaged over tasks, beside the paper's."""
+    rows = []
+    for v, r in s["runtime"].items():
+        m = r["measured"] or {}
+        rows.append([f"{v} ({r['n_tasks']} tasks)", *(_num(m.get(c), "{:.3f}") for c in RUNTIME_COLUMNS)])
+        if r["paper"] is not None:
+            p = r["paper"]
+            rows.append([f"paper: {p['label']}", *(_num(p.get(c), "{:.3f}") for c in RUNTIME_COLUMNS)])
+    return "\n".join([
+        "# Runtime per replan (s)",
+        "",
+        "Ours: `seconds_per_replan` averaged over the tasks present. `total` is the planning time per "
+        "replan, execution left out, as in the paper (where a failed execution costs "
+        f"≈ {paper.EXECUTE_SECONDS:.0f} s). The paper's flow is shown under action; its numbers are on an "
+        f"{paper.RUNTIME_GPU}. total_over_avdc = total / avdc total.",
+        "",
+        _md_table(["variant", *RUNTIME_COLUMNS], rows),
+        _missing_md(s["missing"]),
+    ])
+
+
+def plot_success_within_k(s: dict, path: Path) -> None:
+    """One subplot per task: share of trials solved within k replans against k, one line per variant."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(s["tasks"]), figsize=(3.2 * len(s["tasks"]), 3.0), sharey=True, squeeze=False)
+    for ax, task in zip(axes[0], s["tasks"]):
+        for v in s["variants"]:
+            curve = s["success_within_k"][v].get(task)
+            if curve is not None:
+                ax.plot(range(len(curve)), curve, ".-", label=v)
+        ax.set_title(task.replace("_", " "))
+        ax.set_xlabel("k (replans)")
+        ax.set_ylim(-0.02, 1.02)
+    axes[0][0].set_ylabel("solved within k")
+    handles = {line.get_label(): line for ax in axes[0] for line in ax.lines}  # a variant may miss some tasks
+    if handles:
+        fig.legend(handles.values(), handles.keys(), fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

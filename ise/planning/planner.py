@@ -1,0 +1,99 @@
+"""The Video Plan Generator at evaluation time: the trained model, its upsampler and its state space.
+
+:func:`load_planner` reads ``data/models/video/last.ckpt`` (EMA weights) and
+``data/models/upsampler/last.ckpt``. :meth:`Planner.plan` turns the real first frame and n state
+vectors (or the null embedding) into n 8-frame plans: DDIM at the diffusion resolution, then
+super-resolution to the frame size. Sampling runs under bf16 autocast on AMX CPUs (as training did).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ise.models import MODE_PLAN
+
+
+def autocast(enabled: bool):
+    return torch.autocast("cpu", dtype=torch.bfloat16) if enabled else contextlib.nullcontext()
+
+
+def load_planner(models_dir: Path, upsample: bool = True):
+    """The Planner of a `train` stage output directory; clear errors when it is missing."""
+    from ise.models.module import UpsamplerModule, VideoDiffusionModule
+    from ise.models.training import has_amx
+
+    models_dir = Path(models_dir)
+    ckpt = models_dir / "video" / "last.ckpt"
+    if not ckpt.exists():
+        raise FileNotFoundError(f"video model {ckpt} is missing: run `dvc repro train`")
+    module = VideoDiffusionModule.load_from_checkpoint(ckpt, map_location="cpu").eval()
+    sr = None
+    if upsample:
+        sr_ckpt = models_dir / "upsampler" / "last.ckpt"
+        if not sr_ckpt.exists():
+            raise FileNotFoundError(f"upsampler {sr_ckpt} is missing: run `dvc repro train` (train.sr_steps > 0) "
+                                    "or set evaluate.upsample: false")
+        sr = UpsamplerModule.load_from_checkpoint(sr_ckpt, map_location="cpu").net.eval()
+    return Planner(module, sr, bf16=has_amx())
+
+
+class Planner:
+    def __init__(self, module, upsampler=None, bf16: bool = False):
+        self.module, self.upsampler, self.bf16 = module, upsampler, bf16
+        data = module.hparams.get("data") or {}
+        self.state_kind = data.get("state", "raw")
+        self.resolution = int(data.get("resolution", 32))
+
+    def to_model_frame(self, frame: np.ndarray) -> torch.Tensor:
+        """uint8 (H, W, 3) real frame → float (3, r, r) in [−1, 1] at the diffusion resolution."""
+        from ise.data.datamodule import resize_video, to_model
+
+        return to_model(resize_video(frame[None], self.resolution))[0]
+
+    def to_model_video(self, frames: np.ndarray) -> torch.Tensor:
+        """uint8 (T, H, W, 3) real video → float (8, 3, r, r): 8 evenly spaced frames at the model's size."""
+        from ise.data.datamodule import resize_video, to_model
+        from ise.encoders import subsample_indices
+
+        return to_model(resize_video(frames[subsample_indices(len(frames), 8)], self.resolution))
+
+    @torch.no_grad()
+    def plan(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int) -> dict:
+        """n plans from the real first frame (H, W, 3) uint8.
+
+        Args:
+            states: (n, D) state vectors in the model's space, or None for the null embedding.
+            seed: the DDIM noise (the same seed gives the same plans).
+
+        Returns:
+            ``low`` float (n, 8, 3, r, r) in [−1, 1] (frame 0 = the real first frame); ``frames`` uint8
+            (n, 8, H, W, 3) at the first frame's size (super-resolved or bicubic; frame 0 replaced by
+            the real frame); ``seconds`` {"ddim", "upsample"}.
+        """
+        import cv2
+
+        from ise.data.datamodule import to_uint8
+
+        f0 = self.to_model_frame(first)[None].expand(n, -1, -1, -1).contiguous()
+        task_t = torch.full((n,), task, dtype=torch.long)
+        st = None if states is None else torch.as_tensor(states, dtype=torch.float32)
+        mask = None if states is None else torch.ones(n, dtype=torch.bool)
+        t0 = time.perf_counter()
+        with autocast(self.bf16):
+            fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed))
+        low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
+        t1 = time.perf_counter()
+        size = first.shape[0]
+        if self.upsampler is not None and size == 4 * self.resolution:
+            with autocast(self.bf16):  # (inference only: the bf16 Conv3d *backward* is what aborts)
+                frames = to_uint8(self.upsampler(low).float())
+        else:
+            frames = np.stack([[cv2.resize(f, (size, size), interpolation=cv2.INTER_CUBIC) for f in v]
+                               for v in to_uint8(low)])
+        frames[:, 0] = first
+        return {"low": low, "frames": frames, "seconds": {"ddim": t1 - t0, "upsample": time.perf_counter() - t1}}

@@ -1,0 +1,71 @@
+"""DVC stage `evaluate`: closed-loop replanning trials per method variant and task (SPEC §2, §5).
+
+Usage: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings \
+           --raw data/raw --state data/eval --out reports/eval
+
+Writes `reports/eval/<variant>/<task>.json` (replans_mean, replans_sem, success_rate, n_trials,
+unsolved, seconds_per_replan by component, success_within_k) and `reports/eval/summary.json`; logs an
+MLflow parent run per (variant, task) with a child run per trial (GIFs for the first trials). Finished
+trials are kept in `data/eval/<setting hash>/` (persist): an interrupted run resumes after the last
+finished trial, and runs with other params (ablations) keep their own trials.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import logging
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from ise.eval.evaluate import evaluate_all
+from ise.params import load_section
+
+log = logging.getLogger("evaluate")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--params", default="params.yaml")
+    parser.add_argument("--models", default="data/models")
+    parser.add_argument("--embeddings", default="data/embeddings")
+    parser.add_argument("--raw", default="data/raw")
+    parser.add_argument("--state", default="data/eval")
+    parser.add_argument("--out", default="reports/eval")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    p = load_section(args.params, "evaluate")
+    action = load_section(args.params, "action")
+    weights = load_section(args.params, "encode").weights
+    log.info("params: %s", asdict(p))
+    # trials are kept per setting: a directory named by a hash of the params that change results,
+    # so an ablation (`dvc exp run -S evaluate.tau=0.3`) never mixes with or overwrites another's trials
+    setting = {k: v for k, v in asdict(p).items() if k not in ("variants", "tasks", "workers", "gif_trials",
+                                                               "n_trials", "mlflow_experiment")}
+    setting["action"] = asdict(action)
+    ckpt = Path(args.models) / "video" / "last.ckpt"
+    if not ckpt.exists():
+        raise SystemExit(f"video model {ckpt} is missing: run `dvc repro train`")
+    setting["model_sha1"] = hashlib.sha1(ckpt.read_bytes()).hexdigest()  # a retrained model starts afresh
+    blob = json.dumps(setting, sort_keys=True)
+    state = Path(args.state) / hashlib.sha1(blob.encode()).hexdigest()[:10]
+    state.mkdir(parents=True, exist_ok=True)
+    (state / "params.json").write_text(json.dumps(setting, indent=1, sort_keys=True) + "\n")
+    log.info("finished trials of this setting: %s", state)
+    paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights}
+    t0 = time.perf_counter()
+    summaries = evaluate_all(p, action, paths, state, Path(args.out))
+    brief = {v: {t: {k: s[k] for k in ("replans_mean", "replans_sem", "success_rate", "n_trials")}
+                 for t, s in ts.items()} for v, ts in summaries.items()}
+    out = {"results": brief, "stage_seconds": round(time.perf_counter() - t0, 1)}
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "summary.json").write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
+    log.info("wrote %s", Path(args.out) / "summary.json")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""DVC stage `report`: regenerate the paper's tables beside ours (SPEC §6, §7).
+
+Usage: python stages/report.py --params params.yaml --eval reports/eval \
+           --calibration reports/calibration/summary.json --out reports/tables
+
+Reads `<eval>/<variant>/<task>.json` for the variants of `report.variants` and writes `<out>/main.md`
+and `<out>/main.tex` (Table 1: replans until success, success within M, normalised overall, the paper's
+rows and the information floor), `<out>/runtime.md` (seconds per replan by component),
+`<out>/success_within_k.png` and `<out>/summary.json` (every number the tables show). Missing eval files
+leave "–" cells, are listed in the tables and in summary.json, and are logged as warnings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from dataclasses import asdict
+from pathlib import Path
+
+from ise.eval import report
+from ise.params import load_section
+
+log = logging.getLogger("report")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--params", default="params.yaml")
+    parser.add_argument("--eval", default="reports/eval")
+    parser.add_argument("--calibration", default="reports/calibration/summary.json")
+    parser.add_argument("--out", default="reports/tables")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    p = load_section(args.params, "report")
+    log.info("params: %s", asdict(p))
+
+    results, missing = report.load_results(Path(args.eval), p.variants)
+    calibration_path = Path(args.calibration)
+    calibration = json.loads(calibration_path.read_text()) if calibration_path.exists() else None
+    if calibration is None:
+        log.warning("%s not found: continuous tasks get no information floor", calibration_path)
+    for m in missing:
+        log.warning("missing %s", Path(args.eval) / m)
+    summary = report.summarise(results, missing, p.variants, p.reference, calibration)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "main.md").write_text(report.main_markdown(summary))
+    (out / "main.tex").write_text(report.main_latex(summary))
+    (out / "runtime.md").write_text(report.runtime_markdown(summary))
+    report.plot_success_within_k(summary, out / "success_within_k.png")
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+    log.info("all (normalised): %s", {v: r["all_normalised"] for v, r in summary["table1"].items()})
+    log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,154 @@
+"""Planning modules and the replanning loop: rejection, attraction, retrieval over real encoder
+features, refinement of the embedding only, the variants, the replans metric, and a real trial."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from ise.eval.metrics import replans_summary
+from ise.planning.refine import gaussian_init, refine_embeddings
+from ise.planning.rejection import attract, pixel_l2, reject
+from ise.planning.replanner import variant
+
+torch.set_flush_denormal(True)
+
+
+def test_reject_picks_the_candidate_farthest_from_every_failed_plan():
+    failed = [np.zeros((2, 2)), np.full((2, 2), 10.0)]
+    cands = np.stack([np.full((2, 2), 1.0), np.full((2, 2), 5.0), np.full((2, 2), 9.0)])
+    pick, score = reject(cands, failed)
+    assert pick == 1  # min distances 2, 10, 2
+    assert np.allclose(score, [2.0, 10.0, 2.0])
+    assert reject(cands, [])[0] == 0  # no failures yet: every candidate ties
+    assert attract(cands, np.full((2, 2), 8.0))[0] == 2
+    assert np.allclose(pixel_l2(cands[:1], cands), [[0.0, 8.0, 16.0]])
+
+
+def test_variants_follow_the_spec_table():
+    assert variant("avdc") == variant("avdc", 5)
+    assert (variant("avdc").n, variant("avdc").belief, variant("avdc").select) == (1, "none", "first")
+    assert (variant("ours").n, variant("ours").belief, variant("ours").select) == (2, "retrieval", "reject")
+    assert variant("ours_refine").belief == "refine" and variant("ours_no_retrieval").belief == "none"
+    assert variant("ours_no_rejection").n == 1 and variant("attract", 3).select == "attract"
+    assert variant("ours", 4).n == 4
+    with pytest.raises(ValueError, match="unknown variant 'ourz'"):
+        variant("ourz")
+
+
+def test_replans_summary_counts_unsolved_as_m_minus_1():
+    s = replans_summary([0, 3, 13], [True, True, False], 14)
+    assert s["replans_mean"] == pytest.approx(16 / 3) and s["unsolved"] == 1
+    assert s["success_rate"] == pytest.approx(2 / 3)
+    assert s["success_within_k"][0] == pytest.approx(1 / 3) and s["success_within_k"][3] == pytest.approx(2 / 3)
+    assert s["success_within_k"][13] == pytest.approx(2 / 3)  # the unsolved trial never counts
+    with pytest.raises(ValueError, match="be 13 when unsolved"):
+        replans_summary([2], [False], 14)
+
+
+def test_gaussian_init_matches_the_canonical_embeddings_moments():
+    rng = np.random.default_rng(0)
+    states = rng.normal(size=(50, 3)) * [1.0, 2.0, 0.5] + [1.0, -1.0, 0.0]
+    draws = gaussian_init(states, 20_000, np.random.default_rng(1))
+    assert np.allclose(draws.mean(0), states.mean(0), atol=0.05)
+    assert np.allclose(np.cov(draws, rowvar=False), np.cov(states, rowvar=False), atol=0.1)
+
+
+def _tiny_module(state_dim: int = 4):
+    from ise.models.module import VideoDiffusionModule
+
+    torch.manual_seed(0)
+    unet = {"base_channels": 8, "channel_mult": (1, 2), "num_res_blocks": 1, "attention_levels": (1,),
+            "state_dim": state_dim, "cond_dim": 16, "n_tasks": 5}
+    m = VideoDiffusionModule(unet, sampling_steps=3, data={"state": "pca", "encoder": "pixels", "resolution": 16})
+    for p in m.ema.parameters():  # random weights everywhere, so the embedding changes the output
+        if p.ndim > 1:
+            torch.nn.init.normal_(p, std=0.05)
+    return m.eval()
+
+
+def test_refinement_moves_only_the_embeddings_and_lowers_their_loss():
+    m = _tiny_module()
+    before = [p.detach().clone() for p in m.ema.parameters()]
+    video = torch.rand(1, 8, 3, 16, 16) * 2 - 1
+    init = np.zeros((2, 4), np.float32)
+    out, losses = refine_embeddings(m, video, 0, init, steps=60, lr=0.05, batch=4,
+                                    generator=torch.Generator().manual_seed(0))
+    assert out.shape == (2, 4) and not np.allclose(out, init)
+    assert all(torch.equal(a, b) for a, b in zip(before, m.ema.parameters()))
+    assert np.mean(losses[-10:]) < np.mean(losses[:10])
+
+
+def _synthetic_embeddings(encoder, rng, n_objects=4, per_object=3):
+    """An embeddings dict as `stages/encode.py` writes it, from random 16-frame videos (a test fixture)."""
+    from ise.data.embeddings import build_task_embeddings
+
+    import pandas as pd
+
+    rows, videos = [], []
+    for obj in range(n_objects):
+        for a in range(per_object):
+            rows.append({"task": "open_box", "object_id": obj, "attempt": a, "hidden": ["lift", "slide"][obj % 2],
+                         "guess": "lift", "success": a == per_object - 1, "split": "train",
+                         "key": f"open_box_{obj:05d}_{a:02d}", "seed": obj, "correct": a == per_object - 1})
+            videos.append(rng.integers(0, 255, (8, 32, 32, 3), dtype=np.uint8))
+    index = pd.DataFrame(rows)
+    emb = build_task_embeddings(index, encoder.encode(np.stack(videos)), 4, encoder.distance)
+    return emb, np.stack(videos)
+
+
+def test_retriever_finds_the_entry_of_a_repeated_interaction():
+    from ise.data.datamodule import model_states
+    from ise.encoders import make_encoder
+    from ise.planning.retrieval import Retriever
+
+    rng = np.random.default_rng(0)
+    enc = make_encoder("pixels")
+    emb, videos = _synthetic_embeddings(enc, rng)
+    states = model_states(emb, "pca")
+    r = Retriever(emb, enc, states)
+    p = r.probs(videos[4][None], tau=1e-3)  # entry 4 = object 1's second attempt
+    assert p.argmax() == 4 and p[4] > 0.99
+    got = r.sample(videos[4][None], 3, 1e-3, np.random.default_rng(0))
+    row = list(emb["object_ids"]).index(1)
+    assert np.allclose(got["states"], states[row]) and got["best_object_row"] == row
+    assert np.allclose(np.linalg.norm(states, axis=1), 2.0)  # √k with k = 4: unit RMS per component
+
+
+@pytest.mark.sim
+def test_one_trial_runs_the_loop_in_the_real_scene():
+    """A tiny random model plans, the action module decodes, the real env executes (open box)."""
+    from ise.params import ActionParams
+    from ise.encoders import make_encoder
+    from ise.envs import make_env
+    from ise.planning.planner import Planner
+    from ise.planning.replanner import TaskContext, run_trial
+    from ise.planning.retrieval import Retriever
+    from ise.params import EvaluateParams
+    from ise.data.datamodule import model_states
+
+    rng = np.random.default_rng(0)
+    enc = make_encoder("pixels")
+    emb, _ = _synthetic_embeddings(enc, rng)
+    states = model_states(emb, "pca")
+    planner = Planner(_tiny_module(), None, bf16=False)
+    env = make_env("open_box", image_size=64)
+    ctx = TaskContext("open_box", env, planner, Retriever(emb, enc, states), states,
+                      np.zeros((len(states), 8, 3, 16, 16), np.float32), ActionParams(), pixel_l2)
+    p = EvaluateParams(max_attempts=3, refine_steps=2)
+    try:
+        for name in ("ours", "ours_refine", "avdc"):
+            res = run_trial(ctx, variant(name), p, 200_000, "lift", record=True)
+            att = res["attempts"]
+            assert 1 <= len(att) <= 3 and res["replans"] == (len(att) - 1 if res["solved"] else 2)
+            assert [a["n_candidates"] for a in att] == [1] + [variant(name).n] * (len(att) - 1)
+            assert all(a["guess"] in ("lift", "slide") for a in att)
+            assert all(not a["success"] for a in att[:-1]) and res["solved"] == att[-1]["success"]
+            assert res["videos"][0]["candidates"].shape == (1, 8, 64, 64, 3)
+            if len(att) > 1 and name == "ours":
+                assert "retrieved_hidden" in att[1] and att[1]["seconds"]["retrieve"] > 0
+            if len(att) > 1 and name == "ours_refine":
+                assert att[1]["seconds"]["refine"] > 0
+    finally:
+        env.close()
