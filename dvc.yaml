@@ -83,7 +83,7 @@ stages:
       - ise/models
       - ise/data
       - ise/encoders
-      - ise/eval
+      - ise/eval/video.py
       - ise/params.py
       - ise/tracking.py
     params:

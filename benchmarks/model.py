@@ -4,7 +4,7 @@ DDIM sampling of n = 2 plans (25 steps), and super-resolution of 2 plans.
 Usage: python benchmarks/model.py --out reports/bench/model.json [--preset default|paper] [--repeats 5]
 
 Medians over repeats on synthetic batches of the default training shape (16 clips of 8 × 32² frames,
-6144-d state). The machine is shared and noisy: compare only ratios measured in one run.
+32-d PCA state). The machine is shared and noisy: compare only ratios measured in one run.
 """
 
 from __future__ import annotations
@@ -26,9 +26,13 @@ from ise.models.unet import UNetConfig, VideoUNet
 from ise.models.upsampler import Upsampler
 
 
+STATE_DIM = 32  # the default conditioning: the PCA-32 embedding (train.state: pca)
+
+
 def _cfg(preset: str) -> UNetConfig:
     p = PRESETS[preset]
-    return UNetConfig(p["base_channels"], tuple(p["channel_mult"]), p["num_res_blocks"], tuple(p["attention_levels"]))
+    return UNetConfig(p["base_channels"], tuple(p["channel_mult"]), p["num_res_blocks"], tuple(p["attention_levels"]),
+                      state_dim=STATE_DIM)
 
 
 def _median(fn, repeats: int) -> float:
@@ -74,7 +78,7 @@ def main(argv: list[str] | None = None) -> None:
                 diff.sample(lambda x, t: net(x, f2, t, t2, s2, None, mode[:2]), (2, 7, 3, 32, 32))
         return run
 
-    up = Upsampler(32).eval()
+    up = Upsampler(16).eval()  # train.sr_base_channels
     plans = torch.rand(2, 8, 3, 32, 32) * 2 - 1
 
     def sr(bf16: bool):
@@ -85,7 +89,7 @@ def main(argv: list[str] | None = None) -> None:
 
     res = {"preset": args.preset, "batch": b, "amx_bf16": has_amx(),
            "n_params": sum(p.numel() for p in net.parameters()),
-           "n_params_paper_preset": sum(p.numel() for p in VideoUNet(UNetConfig.paper()).parameters()),
+           "n_params_paper_preset": sum(p.numel() for p in VideoUNet(UNetConfig.paper(STATE_DIM)).parameters()),
            "n_params_upsampler": sum(p.numel() for p in up.parameters()),
            "_machine": {"processor": platform.processor() or platform.machine(), "threads": torch.get_num_threads()}}
     for name, bf16 in (("bf16", True), ("fp32", False)):

@@ -197,7 +197,7 @@ class TrainParams:
     with Lightning into `data/models/`. Size fields left `null` take the preset's value."""
 
     preset: Literal["default", "paper"] = "default"
-    """`default`: a 6.8M-parameter 3-level U-Net, batch 16, 1500 steps (≤ 30 min on a 2-core AMX CPU);
+    """`default`: a 3.6M-parameter 3-level U-Net, batch 16, 1500 steps (≤ 30 min on a 2-core AMX CPU);
     `paper`: base 128, mult (1, 2, 3, 4), 2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""

@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> None:
     if not ckpt.exists():
         raise SystemExit(f"video model {ckpt} is missing: run `dvc repro train`")
     setting["model_sha1"] = hashlib.sha1(ckpt.read_bytes()).hexdigest()  # a retrained model starts afresh
+    from ise.action.decode import CALIBRATION_PATH
+
+    setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
     blob = json.dumps(setting, sort_keys=True)
     state = Path(args.state) / hashlib.sha1(blob.encode()).hexdigest()[:10]
     state.mkdir(parents=True, exist_ok=True)

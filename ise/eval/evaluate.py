@@ -94,6 +94,15 @@ def summarise(trials: list[dict], max_attempts: int) -> dict:
     s["seconds_per_trial"] = float(np.mean([sum(a["seconds"]["total"] + a["seconds"]["execute"]
                                                  for a in t["attempts"]) for t in trials]))
     s["n_attempts"] = len(attempts)
+    # how close the decoded guesses came to the correct one (θ is used here, for the record only)
+    first, later = [a for a in attempts if a["attempt"] == 0], [a for a in attempts if a["attempt"] > 0]
+    for name, group in (("first_attempt", first), ("later_attempts", later)):
+        if not group:
+            continue
+        if "guess_error" in group[0]:
+            s[f"abs_guess_error_{name}"] = float(np.mean([abs(a["guess_error"]) for a in group]))
+        else:
+            s[f"guess_correct_{name}"] = float(np.mean([a["guess_correct"] for a in group]))
     return s
 
 

@@ -19,14 +19,13 @@ import numpy as np
 from ise.constants import DISCRETE_TASKS, REPLANS_MEAN, REPLANS_SEM, SECONDS_PER_REPLAN, SUCCESS_RATE, TASKS
 from ise.envs import get_spec, oracle_guess
 from ise.eval import paper
+from ise.eval.evaluate import COMPONENTS  # keys of `seconds_per_replan` in table order; `total` is planning
+                                          # time per replan, execution left out, like the paper's total
 from ise.plots import _plt
 
 MISSING = "–"
 RATIO = ("avdc", "ours")
 """The method ratio printed per task (the paper's overall AVDC / Ours is 1.31)."""
-COMPONENTS = ("retrieve", "refine", "ddim", "upsample", "reject", "action", "execute", "total")
-"""Keys of `seconds_per_replan`, in table order. `total` is planning time per replan, execution left out,
-like the paper's total."""
 PAPER_COMPONENT = {"flow": "action"}
 """The paper's runtime keys under our names (its flow is our action module: flow + fit)."""
 RUNTIME_COLUMNS = ("retrieve", "refine", "retrieve+refine", "ddim", "upsample", "reject", "action", "execute",

@@ -78,7 +78,10 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
     from ise.planning.refine import gaussian_init, refine_embeddings
     from ise.planning.rejection import attract, reject
 
+    from ise.envs import oracle_guess
+
     task_idx, env = TASKS.index(ctx.task), ctx.env
+    oracle = oracle_guess(ctx.task, hidden)  # for the record only: nothing below reads θ or the oracle
     env.reset(seed=seed, options={"hidden": hidden})
     obs = env.observe("object")
     wrist = env.render_segmentation("wrist")
@@ -135,6 +138,10 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
         sec["total"] = sum(x for k, x in sec.items() if k != "execute")  # planning time per replan
         info.update({"guess": _py(dec.guess), "success": bool(ro.success), "n_candidates": n, "picked": pick,
                      "seconds": dict(sec)})
+        if isinstance(oracle, str):
+            info["guess_correct"] = dec.guess == oracle
+        else:
+            info["guess_error"] = float(dec.guess) - float(oracle)
         attempts.append(info)
         if record:
             videos.append({"candidates": out["frames"], "selected": pick, "execution": ro.frames})
