@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> None:
     if not ckpt.exists():
         raise SystemExit(f"video model {ckpt} is missing: run `dvc repro train`")
     setting["model_sha1"] = hashlib.sha1(ckpt.read_bytes()).hexdigest()  # a retrained model starts afresh
+    sr_ckpt = Path(args.models) / "upsampler" / "last.ckpt"
+    if p.upsample and sr_ckpt.exists():
+        setting["upsampler_sha1"] = hashlib.sha1(sr_ckpt.read_bytes()).hexdigest()
     from ise.action.decode import CALIBRATION_PATH
 
     setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()

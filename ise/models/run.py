@@ -119,13 +119,34 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     samples_per_s = steps_done * p.batch_size / fit_seconds if steps_done > 0 else None
     val = trainer.validate(module, datamodule=dm, verbose=False)[0]
     train_loss = float(np.mean(module.recent_losses)) if module.recent_losses else None  # last 50 steps
+    # the fit's own figures survive a rerun that finds training finished (nothing left to fit)
+    fit_file = video_dir / "fit_stats.json"
+    if steps_done > 0:
+        fit_file.write_text(json.dumps({"train/loss": train_loss, "samples_per_s": samples_per_s,
+                                        "fit_seconds": round(fit_seconds, 1), "steps": trainer.global_step}) + "\n")
+    elif fit_file.exists():
+        prev = json.loads(fit_file.read_text())
+        if prev.get("steps") == trainer.global_step:
+            train_loss, samples_per_s, fit_seconds = prev["train/loss"], prev["samples_per_s"], prev["fit_seconds"]
+            log.info("training had already finished at step %d: train/loss and samples/s are the fit's (%s)",
+                     trainer.global_step, fit_file)
 
     # ---------------------------------------------------------------- upsampler
     sr = UpsamplerModule(p.sr_base_channels)
     sr_loss = None
     heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True,
                                         state=p.state)
-    if p.sr_steps > 0:
+    sr_setting = {k: getattr(p, k) for k in ("sr_steps", "sr_batch_size", "sr_base_channels", "seed", "resolution",
+                                             "tasks", "encoder")}
+    sr_file = sr_dir / "params.json"
+    if p.sr_steps > 0 and (sr_dir / "last.ckpt").exists() and sr_file.exists() \
+            and json.loads(sr_file.read_text()).get("setting") == json.loads(json.dumps(sr_setting)):
+        # already trained with these params: keep its weights (the evaluation may have used them)
+        saved = json.loads(sr_file.read_text())
+        sr = UpsamplerModule.load_from_checkpoint(sr_dir / "last.ckpt", map_location="cpu")
+        sr_loss = saved["sr_loss"]
+        log.info("upsampler already trained with these params: reusing %s", sr_dir / "last.ckpt")
+    elif p.sr_steps > 0:
         from ise.data.datamodule import resize_video, to_model
 
         train_full = load_clips(raw, emb_dir, "train", p.tasks, p.resolution, keep_full=True, state=p.state)[1]
@@ -145,6 +166,7 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
         sr_loss = float(sr_trainer.callback_metrics.get("sr/loss", float("nan")))
         sr_dir.mkdir(parents=True, exist_ok=True)
         sr_trainer.save_checkpoint(sr_dir / "last.ckpt")
+        sr_file.write_text(json.dumps({"setting": sr_setting, "sr_loss": sr_loss}, sort_keys=True) + "\n")
 
     # ---------------------------------------------------------------- the core premise on held-out objects
     q = plan_quality(module, sr.net.eval() if p.sr_steps > 0 else None, heldout, heldout_full, seed=p.seed)
