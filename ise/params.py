@@ -233,7 +233,7 @@ class TrainParams:
     """Diffusion training timesteps (paper: 100)."""
     sampling_steps: int = field(default=25, metadata={"min": 1})
     """DDIM sampling steps (paper: 25)."""
-    min_snr_gamma: float = field(default=5.0, metadata={"min": 0.0})
+    min_snr_gamma: float = field(default=5.0, metadata={"min": 0.01})
     """γ of the min-SNR loss weight (paper: 5)."""
     guidance_scale: float = field(default=0.0, metadata={"min": 0.0})
     """Classifier-free guidance over the state embedding; 0 = off (the paper's default)."""
