@@ -9,7 +9,6 @@ candidate framed in green). The aggregate goes to ``reports/eval/<variant>/<task
 
 from __future__ import annotations
 
-import functools
 import json
 import logging
 import os
@@ -137,19 +136,18 @@ class _Group:
                     continue
                 self.done[t["trial"]] = t
         run_file = self.dir / f"{task}.mlflow_run_id"
-        if run_file.exists():
+        if run_file.exists():  # resumed: the parent already has its params (MLflow params are immutable)
             self.parent = run_file.read_text().strip()
         else:
+            from mlflow.entities import Param
+
+            from ise.tracking import flatten
+
             self.parent = client.create_run(experiment_id, run_name=f"{name}/{task}",
                                             tags={"variant": name, "task": task}).info.run_id
+            client.log_batch(self.parent, params=[Param(k, str(v)) for k, v in
+                                                  flatten({"evaluate": p.__dict__}, sep=".").items()])
             run_file.write_text(self.parent + "\n")
-        from ise.tracking import flatten
-
-        try:
-            for k, v in flatten({"evaluate": p.__dict__}, sep=".").items():
-                client.log_param(self.parent, k, v)
-        except Exception:  # a resumed parent keeps its params (MLflow params are immutable)
-            pass
         self.experiment_id = experiment_id
 
     def add(self, t: dict) -> None:
@@ -184,6 +182,7 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) 
     from mlflow.tracking import MlflowClient
     from tqdm.auto import tqdm
 
+    from ise.planning.replanner import variant
     from ise.tracking import artifact_location, tracking_uri
 
     uri = tracking_uri()
@@ -209,7 +208,7 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) 
                 bar.close()
                 trials = [g.done[i] for i in range(p.n_trials)]
                 s = summarise(trials, p.max_attempts)
-                s.update(variant=name, task=task, n_candidates=_n(name, p))
+                s.update(variant=name, task=task, n_candidates=variant(name, p.n_candidates).n)
                 path = out_dir / name / f"{task}.json"
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(json.dumps(s, indent=1, sort_keys=True) + "\n")
@@ -226,13 +225,3 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) 
                          s["replans_sem"], s["success_rate"], s["n_trials"])
     return summaries
 
-
-@functools.cache
-def _variant_n(name: str, n: int) -> int:
-    from ise.planning.replanner import variant
-
-    return variant(name, n).n
-
-
-def _n(name: str, p) -> int:
-    return _variant_n(name, p.n_candidates)

@@ -75,6 +75,7 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
     from ise.action import decode_plan
     from ise.constants import TASKS
     from ise.envs import rollout
+    from ise.planning.planner import autocast
     from ise.planning.refine import gaussian_init, refine_embeddings
     from ise.planning.rejection import attract, reject
 
@@ -106,8 +107,6 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
             t0 = time.perf_counter()
             init = gaussian_init(ctx.states, n, rng)
             clips = torch.stack(failed_clips[-1:] if p.retrieval_query == "latest" else failed_clips)
-            from ise.planning.planner import autocast
-
             with autocast(ctx.planner.bf16):
                 states, losses = refine_embeddings(ctx.planner.module, clips, task_idx, init, p.refine_steps,
                                                    p.refine_lr, p.refine_batch,

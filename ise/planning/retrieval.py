@@ -98,5 +98,6 @@ class Retriever:
         p = self.probs(videos, tau)
         entries = sample_entries(p[None], n, rng)[0]
         rows = [self.object_row[int(self.entry_object[i])] for i in entries]
+        best = int(np.argmax(p))
         return {"states": self.states[rows], "entries": entries, "hidden": self.entry_hidden[entries],
-                "best_entry": int(np.argmax(p)), "best_object_row": self.object_row[int(self.entry_object[np.argmax(p)])]}
+                "best_object_row": self.object_row[int(self.entry_object[best])]}
