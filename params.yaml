@@ -54,11 +54,15 @@ train:
   channel_mult: null
   num_res_blocks: null
   attention_levels: null
+  state_skip: false     # also a zero-initialised linear path from the embedding to the timestep embedding
+  state_lr_mult: 1.0    # lr multiplier of the embedding's projections
   batch_size: null
   max_steps: null
   lr: null              # Adam lr; null: the preset's (2e-4 default, 1e-4 paper)
   state: pca            # embedding fed to the model: pca (unit-RMS PCA projection) | raw (encoder feature)
   balance_tasks: true   # equal sampling probability per task
+  success_share: null   # share of successful videos per task's draws; null: natural (push bar 13 %)
+  p_plan: 0.5           # a successful clip trains the planning mode with this probability (else identify)
   ema_decay: 0.995
   p_drop_state: 0.5     # embedding -> null token with this probability in training
   p_drop_mode: 0.5      # mode -> null mode with this probability

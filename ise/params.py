@@ -211,6 +211,13 @@ class TrainParams:
     """Residual blocks per level (preset: 1 / 2)."""
     attention_levels: list[int] | None = field(default=None, metadata={"min": 0})
     """Levels (0 = full resolution) with spatial attention (preset: [2] / [1, 2, 3])."""
+    state_skip: bool = False
+    """Add a zero-initialised linear projection of the state embedding straight to the timestep
+    embedding, beside the pooled task/state/mode tokens of SPEC §4 (false: the pooled path only, as
+    the default model was trained). Fine-tuned for 300 steps onto the default model it did not make
+    plans depend on the embedding (`benchmarks/conditioning.py`); kept for larger budgets."""
+    state_lr_mult: float = field(default=1.0, metadata={"min": 0.0})
+    """Learning-rate multiplier of the state embedding's projections (the skip and the state token)."""
     batch_size: int | None = field(default=None, metadata={"min": 1})
     """Clips per step (preset: 16 / 128)."""
     max_steps: int | None = field(default=None, metadata={"min": 1})
@@ -223,6 +230,13 @@ class TrainParams:
     balance_tasks: bool = True
     """Draw training clips with equal probability per task (the default data has 14x more push-bar
     than open-box clips); false: uniform over clips."""
+    success_share: float | None = field(default=None, metadata={"min": 0.0, "max": 1.0})
+    """Share of each task's training draws that are successful videos (the planning targets); null:
+    their natural share (push bar: 13 %, box and faucet: 50 %). With `balance_tasks` false it applies
+    over all clips."""
+    p_plan: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    """Probability that a successful clip trains the planning mode (else identification; failures
+    always train identification) before `p_drop_mode` applies."""
     ema_decay: float = field(default=0.995, metadata={"min": 0.0, "max": 1.0})
     """EMA decay per step; EMA weights are used for sampling and val/loss."""
     p_drop_state: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})

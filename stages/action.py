@@ -1,15 +1,16 @@
 """Measure the Action Module on ground-truth videos (a measurement script, not yet a DVC stage).
 
 Usage: python stages/action.py --params params.yaml --raw data/raw --out reports/action/decoding.json \
-           [--fit] [--calibration ise/action/calibration.json] [--max-per-task N]
+           [--fit] [--calibration ise/action/calibration.json] [--max-per-task N] [--tasks T ...]
 
-Per task, on dataset videos (successes and failures; at most `action.max_per_task` per split group,
-drawn at random: `train` and `heldout` = val + test), for the native 128² frames and for frames
+Per task, on dataset videos (at most `action.max_per_task` successes and as many failures per split
+group, drawn at random: `train` and `heldout` = val + test), for the native 128² frames and for frames
 degraded to the generator's resolution (`action.degrade_size`², area-downsampled, bicubic back up):
 decoding error against the guess that produced each video (continuous: mean absolute error, share
 within the calibration tolerance of `reports/calibration/summary.json`, and within ±4 mm for the brick;
 discrete: exact match), the end-to-end success of executing the guess decoded from each *success*
-video with the scripted controller, and seconds per decode. `--fit` first fits the calibration
+video with the scripted controller (also split into videos of the correct guess and the others), and
+seconds per decode. `--fit` first fits the calibration
 constants on the train videos' native features and writes them to `--calibration`.
 """
 
@@ -30,6 +31,7 @@ from tqdm.auto import tqdm
 
 from ise.action import apply_calibration, extract_features, fit_calibration, load_calibration
 from ise.action.decode import CALIBRATION_PATH
+from ise.constants import TASKS
 from ise.data.index import load_frames, read_index
 from ise.encoders import subsample_indices
 from ise.envs import make_env, rollout
@@ -65,7 +67,8 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
         for res in RESOLUTIONS:
             t0 = time.perf_counter()
             f, _ = extract_features(task, plan if res == "native" else degrade(plan, params.degrade_size),
-                                    obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist, params=params)
+                                    obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
+                                    goal=env.visible_state().get("goal"), params=params)
             feats[res].append(f)
             if res == "native":
                 seconds.append(time.perf_counter() - t0)
@@ -79,6 +82,7 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
     spec = get_spec(task)
     out = {"seconds_per_decode": {"mean": float(np.mean(seconds)), "p90": float(np.percentile(seconds, 90))}}
     success = rows["success"].to_numpy()
+    correct = rows["correct"].to_numpy(bool)
     groups = {"heldout": (rows["split"] != "train").to_numpy(), "all": np.ones(len(rows), bool)}
     for res in RESOLUTIONS:
         decoded = [apply_calibration(task, f, calib) for f in feats[res]]
@@ -89,13 +93,13 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
             e2e[i] = float(rollout(env, decoded[i], render=False).success)
         block = {}
         for gname, gsel in groups.items():
-            block[gname] = _metrics(spec, decoded, guesses, success, gsel, e2e, tolerance)
+            block[gname] = _metrics(spec, decoded, guesses, success, correct, gsel, e2e, tolerance)
         out[res] = block
     env.close()
     return out, calib
 
 
-def _metrics(spec, decoded, guesses, success, sel, e2e, tolerance) -> dict:
+def _metrics(spec, decoded, guesses, success, correct, sel, e2e, tolerance) -> dict:
     m = {"n_videos": int(sel.sum()), "n_success_videos": int((sel & success).sum())}
     for name, s in (("videos", sel), ("success_videos", sel & success), ("failure_videos", sel & ~success)):
         if not s.any():
@@ -111,6 +115,12 @@ def _metrics(spec, decoded, guesses, success, sel, e2e, tolerance) -> dict:
             m[name] = {"exact_match": float(np.mean([decoded[i] == guesses[i] for i in idx]))}
     ok = e2e[sel & success]
     m["end_to_end_success"] = float(np.mean(ok)) if len(ok) else None
+    # Successful videos come in two kinds: the correct guess (the canonical attempt), and guesses one
+    # grid step or more off it that still succeeded, at the edge of the success window, where a decoding
+    # error towards the outside fails (push bar: 13.5 mm off, in a window of about ±15 mm).
+    for name, s in (("correct_guess", sel & success & correct), ("other_guess", sel & success & ~correct)):
+        m[f"end_to_end_success_{name}"] = float(np.mean(e2e[s])) if s.any() else None
+        m[f"n_success_videos_{name}"] = int(s.sum())
     return m
 
 
@@ -123,6 +133,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--calibration-summary", default="reports/calibration/summary.json")
     parser.add_argument("--fit", action="store_true", help="fit the calibration on the train videos first")
     parser.add_argument("--max-per-task", type=int, default=None, help="override action.max_per_task")
+    parser.add_argument("--tasks", nargs="+", default=None, choices=TASKS,
+                        help="override action.tasks; the other tasks keep their entries in --out and --calibration")
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
@@ -134,15 +146,16 @@ def main(argv: list[str] | None = None) -> None:
     index = read_index(Path(args.raw) / "index.parquet")
     rng = np.random.default_rng(p.seed)
     report, calibration = {}, {}
-    for task in p.tasks:
+    for task in args.tasks or p.tasks:
         rows = index[index["task"] == task]
         if rows.empty:
             raise ValueError(f"task {task} has no episodes in {args.raw}/index.parquet: collect it first")
         parts = []
-        for group in (rows[rows["split"] == "train"], rows[rows["split"] != "train"]):
-            take = min(cap, len(group))
-            parts.append(group.iloc[np.sort(rng.choice(len(group), size=take, replace=False))])
-        sel = pd.concat(parts).reset_index(drop=True)
+        for split in (rows[rows["split"] == "train"], rows[rows["split"] != "train"]):
+            for group in (split[split["success"]], split[~split["success"]]):
+                take = min(cap, len(group))
+                parts.append(group.iloc[np.sort(rng.choice(len(group), size=take, replace=False))])
+        sel = pd.concat(parts).sort_index().reset_index(drop=True)
         t0 = time.perf_counter()
         r, calib = measure_task(task, sel, Path(args.raw), p, (sel["split"] == "train").to_numpy(),
                                 args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0)
@@ -160,8 +173,10 @@ def main(argv: list[str] | None = None) -> None:
                                     "params": asdict(p), "tasks": {**old, **calibration}},
                                    indent=1, sort_keys=True) + "\n")
         log.info("wrote %s", args.calibration)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(report, indent=1, sort_keys=True) + "\n")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    old = json.loads(out.read_text()) if out.exists() else {}
+    out.write_text(json.dumps({**old, **report}, indent=1, sort_keys=True) + "\n")
     log.info("wrote %s", args.out)
 
 

@@ -53,11 +53,15 @@ train:
   channel_mult: [1, 2]
   num_res_blocks: 1
   attention_levels: [1]
+  state_skip: true      # the smoke run exercises the non-default conditioning and sampling options
+  state_lr_mult: 10.0
   batch_size: 4
   max_steps: 6
   lr: 1.0e-4
   state: pca
   balance_tasks: true
+  success_share: 0.5
+  p_plan: 0.9
   ema_decay: 0.995
   p_drop_state: 0.5
   p_drop_mode: 0.5

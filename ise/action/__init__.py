@@ -2,7 +2,7 @@
 
 Public API:
 
-- ``decode_plan(task, plan, depth, mask, cmat, *, wrist_mask=None, params=None, calibration=None)``
+- ``decode_plan(task, plan, depth, mask, cmat, *, wrist_mask=None, goal=None, params=None, calibration=None)``
   → ``Decoded`` (``guess`` for ``ise.envs.make_policy``, ``features``, ``subgoals`` (8, 3),
   ``wrist_subgoals``, ``seconds``). ``plan`` is uint8 (8, H, W, 3) with frame 0 = the current scene;
   ``depth``, ``mask`` (the object), ``wrist_mask`` and ``cmat`` come from the *real* first frame:

@@ -22,9 +22,13 @@ Features per task (world frame, m):
 - bars: ``offset``, the wrist's offset from the bar's visible centre along the bar's axis, at the
   contact frame k (the last frame before the bar has moved ``MOVE_EPS``, at least frame 1). A small
   patch's fitted depth is its weakest direction, so the wrist's pixel is lifted onto the bar's
-  vertical plane instead (at contact the wrist is at the bar).
+  vertical plane instead (at contact the wrist is at the bar). Push bar also reads
+  ``approach_cos``, the cosine between the bar's axis and the line from the contact point to the
+  goal disk, along which the controller approaches, and where in the view the contact happens
+  (``bar_x``, ``bar_y``, ``wrist_u``, ``wrist_v``: the lifting's parallax depends on it).
 - slide brick: ``height_0 … height_7``, the brick's height in each frame (pixel lifted onto the ramp's
-  vertical plane), and ``peak``, the parabola vertex at the highest one. The guess is the height at
+  vertical plane), ``direct_height_1 … 7``, the same heights from frame 0 matched straight into each
+  frame, and ``peak``, the parabola vertex at the highest one. The guess is the height at
   which the hand lets go; the brick then coasts up the frictionless wood, so the peak is the guess plus
   an overshoot, but it falls between frames (see ``CONTINUOUS_MODELS``).
 - open box: ``lift_score`` = the lid's largest rise − its largest slide along −y; ``lid_motion``;
@@ -204,7 +208,7 @@ def _bar_pose(mask: np.ndarray, depth: np.ndarray, cmat: np.ndarray) -> tuple[np
     return c + axis * 0.5 * (lo + hi), axis
 
 
-def _bar_features(plan, depth, mask, wrist_mask, cmat, p) -> tuple[dict[str, float], dict[str, Any]]:
+def _bar_features(plan, depth, mask, wrist_mask, cmat, p, goal=None) -> tuple[dict[str, float], dict[str, Any]]:
     bar = track_body(plan, depth, mask, cmat, p)
     wrist = track_body(plan, depth, wrist_mask, cmat, p, translation_only=True)
     centre, axis = _bar_pose(mask, depth, cmat)
@@ -213,7 +217,18 @@ def _bar_features(plan, depth, mask, wrist_mask, cmat, p) -> tuple[dict[str, flo
     k = max(first - 1, 1)
     normal = np.cross(axis, [0.0, 0.0, 1.0])
     at = ray_plane(wrist.uv[k], cmat, centre, normal / np.linalg.norm(normal))
-    feats = {"offset": float((at - centre) @ axis), "contact_frame": float(k)}
+    feats = {"offset": float((at - centre) @ axis), "contact_frame": float(k),
+             # where in the view this happens: the lifting onto the bar's plane has a parallax error
+             # that depends on it (the wrist's tracked point sits above and behind the fingertips)
+             "bar_x": float(centre[0]), "bar_y": float(centre[1]),
+             "wrist_u": float(wrist.uv[k][0]), "wrist_v": float(wrist.uv[k][1])}
+    if goal is not None:
+        # The push controller approaches along the line from the contact point to the goal, not
+        # perpendicular to the bar: at frame k, still short of the bar, the wrist's position along the
+        # bar is off the contact point by (distance left) × cos(approach, bar axis).
+        contact = centre + feats["offset"] * axis
+        d = np.asarray(goal, dtype=float)[:2] - contact[:2]
+        feats["approach_cos"] = float(d @ axis[:2] / max(np.linalg.norm(d), 1e-9))
     return feats, {"object": bar, "wrist": wrist, "contact_frame": k, "bar_centre": centre, "bar_axis": axis}
 
 
@@ -235,7 +250,7 @@ def _vertex(z: np.ndarray) -> float:
     return float(b + (c - a) ** 2 / (8 * den)) if den > 1e-9 else float(b)
 
 
-def _brick_features(plan, depth, mask, wrist_mask, cmat, p):
+def _brick_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     # The brick slides without turning, in the vertical plane of the ramp, which faces the camera:
     # fit translations only, and lift each frame's tracked pixel onto that plane (a small body's fitted
     # depth is its weakest direction). After the hand lets go, the brick coasts up the frictionless
@@ -246,10 +261,22 @@ def _brick_features(plan, depth, mask, wrist_mask, cmat, p):
     z = np.array([ray_plane(uv, cmat, brick.subgoals[0], normal)[2] for uv in brick.uv])
     feats = {"peak": _vertex(z), "peak_frame": float(np.argmax(z))}
     feats.update({f"height_{t}": float(h) for t, h in enumerate(z)})
+    # A second, independent reading of each height: the frame-0 points matched straight into frame t
+    # (no chaining, so errors do not accumulate, but the brick's shading changes along the ramp). Alone
+    # it reads worse than the chained track; read out together they beat either (held-out successes:
+    # 1.6 against 2.0 mm mean error).
+    uv0 = sample_points(mask, p.n_points, np.random.default_rng(p.seed), p.erode)
+    centre = uv0.mean(0)
+    for t in range(1, len(plan)):
+        nxt, _ = track_points(plan[0], plan[t], uv0, method=p.flow, upsample=p.upsample, preset=p.dis_preset,
+                              search_radius=p.search_radius, margin=p.crop_margin, motion_cost=p.motion_cost,
+                              blur=p.match_blur)
+        feats[f"direct_height_{t}"] = float(ray_plane(centre + np.median(nxt - uv0, axis=0), cmat,
+                                                      brick.subgoals[0], normal)[2])
     return feats, {"object": brick}
 
 
-def _box_features(plan, depth, mask, wrist_mask, cmat, p):
+def _box_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     lid = track_body(plan, depth, mask, cmat, p)
     d = lid.subgoals - lid.subgoals[0]
     feats = {"lift_score": float(d[:, 2].max() - (-d[:, 1]).max()), "lid_motion": float(np.linalg.norm(d, axis=1).max())}
@@ -283,7 +310,7 @@ def _lever_mask(mask: np.ndarray, depth: np.ndarray, cmat: np.ndarray) -> tuple[
     return lever, hinge
 
 
-def _faucet_features(plan, depth, mask, wrist_mask, cmat, p):
+def _faucet_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     lever_mask, hinge = _lever_mask(mask, depth, cmat)
     lever = track_body(plan, depth, lever_mask, cmat, p)
     d = lever.subgoals - lever.subgoals[0]
@@ -315,7 +342,7 @@ _FEATURES = {
 # --- input checks ----------------------------------------------------------------------------------
 
 
-def _check_inputs(task, plan, depth, mask, cmat, wrist_mask):
+def _check_inputs(task, plan, depth, mask, cmat, wrist_mask, goal=None):
     get_spec(task)  # unknown task → ValueError listing the tasks
     plan = np.asarray(plan)
     if plan.dtype != np.uint8 or plan.ndim != 4 or plan.shape[-1] != 3:
@@ -337,6 +364,13 @@ def _check_inputs(task, plan, depth, mask, cmat, wrist_mask):
         masks["wrist_mask"] = wrist_mask
     elif "wrist" in TRACKED[task] and task in ("push_bar", "pick_bar"):
         raise ValueError(f"task {task!r} tracks the robot wrist: pass wrist_mask=env.observe('wrist')['mask']")
+    if task == "push_bar":
+        if goal is None:
+            raise ValueError("task 'push_bar' reads the approach towards the goal disk: pass "
+                             "goal=env.visible_state()['goal']")
+        goal = np.asarray(goal, dtype=float)
+        if goal.shape != (3,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"goal must be a finite (3,) world position (m), got shape {goal.shape}")
     out = {}
     for name, m in masks.items():
         m = np.asarray(m)
@@ -348,7 +382,7 @@ def _check_inputs(task, plan, depth, mask, cmat, wrist_mask):
             raise ValueError(f"{name} is empty ({int(m.sum())} pixels): the tracked body is not visible in the "
                              f"first frame (need ≥ {MIN_MASK_PIXELS} pixels)")
         out[name] = m
-    return plan, depth, out["mask"], cmat, out.get("wrist_mask")
+    return plan, depth, out["mask"], cmat, out.get("wrist_mask"), goal
 
 
 # --- calibration -----------------------------------------------------------------------------------
@@ -379,9 +413,11 @@ def _discrete_rule(feature: str, values: np.ndarray, labels: np.ndarray, modes: 
 
 
 CONTINUOUS_MODELS: dict[str, dict[str, Any]] = {
-    "push_bar": {"features": ["offset"], "regime": "contact_frame", "split": 2},
+    "push_bar": {"features": ["offset", "approach_cos", "bar_x", "bar_y", "wrist_u", "wrist_v"],
+                 "regime": "contact_frame", "split": 2},
     "pick_bar": {"features": ["offset"], "regime": "contact_frame", "split": 2},
-    "slide_brick": {"features": [f"height_{t}" for t in range(N_PLAN_FRAMES)], "regime": "peak_frame", "split": 4},
+    "slide_brick": {"features": [f"height_{t}" for t in range(N_PLAN_FRAMES)]
+                    + [f"direct_height_{t}" for t in range(1, N_PLAN_FRAMES)], "regime": "peak_frame", "split": 4},
 }
 """Continuous tasks: the features a linear map reads the guess from, and the observable that splits
 the plans into two timing regimes with one map each (``late``: regime feature ≥ split, else
@@ -392,7 +428,9 @@ or 4–5. Fitting one line across both regimes biases the rarer one (measured on
 11 mm against 5 mm mean error on successes). For the brick, the peak falls between frames and its
 height can only be interpolated: a linear read-out of all 8 tracked heights, fitted on ground-truth
 videos, does better than the parabola vertex (2.1 against 2.6 mm on held-out successes; with the true
-heights instead of tracked ones the read-out reaches 0.6 mm, so tracking is the limit, not the model)."""
+heights instead of tracked ones the read-out reaches 0.6 mm, so tracking is the limit, not the model).
+The brick's read-out also takes each height measured a second way, frame 0 matched straight into
+frame t (``direct_height_t``; see ``_brick_features``)."""
 
 
 def _lstsq(x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
@@ -494,14 +532,15 @@ def extract_features(
     cmat: np.ndarray,
     *,
     wrist_mask: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
     params: ActionParams | None = None,
 ) -> tuple[dict[str, float], dict[str, Any]]:
     """Steps 1–3 and the task's features, without the calibrated mapping (what ``--fit`` fits on).
 
     Same arguments as :func:`decode_plan`. Returns the features and the tracks (``object``, ``wrist``).
     """
-    plan, depth, mask, cmat, wrist_mask = _check_inputs(task, plan, depth, mask, cmat, wrist_mask)
-    return _FEATURES[task](plan, depth, mask, wrist_mask, cmat, params or ActionParams())
+    plan, depth, mask, cmat, wrist_mask, goal = _check_inputs(task, plan, depth, mask, cmat, wrist_mask, goal)
+    return _FEATURES[task](plan, depth, mask, wrist_mask, cmat, params or ActionParams(), goal)
 
 
 def decode_plan(
@@ -512,6 +551,7 @@ def decode_plan(
     cmat: np.ndarray,
     *,
     wrist_mask: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
     params: ActionParams | None = None,
     calibration: dict[str, dict[str, Any]] | None = None,
 ) -> Decoded:
@@ -527,15 +567,18 @@ def decode_plan(
         wrist_mask: (H, W) bool segmentation of the robot wrist (``env.observe("wrist")["mask"]``):
             required for push_bar and pick_bar; optional for open_box and turn_faucet (used when the lid
             or handle does not move); ignored for slide_brick.
+        goal: (3,) world position of the push-bar goal disk (``env.visible_state()["goal"]``, what the
+            scripted controller pushes towards): required for push_bar, ignored otherwise.
         params: tracking settings (default: ``ActionParams()``, the params.yaml defaults).
         calibration: constants per task (default: :func:`load_calibration`).
 
     Raises:
         ValueError: unknown task; plan not uint8 with 8 frames of shape (H, W, 3); depth, mask or
-            camera matrix of the wrong shape or invalid; an empty mask; a bar task without wrist_mask.
+            camera matrix of the wrong shape or invalid; an empty mask; a bar task without wrist_mask;
+            push_bar without goal.
     """
     t0 = time.perf_counter()
-    feats, tracks = extract_features(task, plan, depth, mask, cmat, wrist_mask=wrist_mask, params=params)
+    feats, tracks = extract_features(task, plan, depth, mask, cmat, wrist_mask=wrist_mask, goal=goal, params=params)
     t1 = time.perf_counter()
     calib = (load_calibration() if calibration is None else calibration)
     if task not in calib:

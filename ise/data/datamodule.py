@@ -119,14 +119,31 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
     return clips, (np.stack(full) if keep_full else None)
 
 
-def task_balanced_weights(task: np.ndarray) -> np.ndarray:
-    """Per-clip sampling weights that give every task the same total probability."""
-    counts = np.bincount(task)
-    return 1.0 / counts[task]
+def sampling_weights(task: np.ndarray, success: np.ndarray, balance_tasks: bool,
+                     success_share: float | None) -> np.ndarray | None:
+    """Relative per-clip sampling weights: every task equally likely (``balance_tasks``) and, within
+    each group (a task, or all clips), successful clips drawn with total probability ``success_share``
+    (None: their natural share). A group with only successes or only failures keeps all its weight on
+    them. None when both are off (uniform shuffling). Each group's weights sum to 1 (balancing alone:
+    1 / clips of the task)."""
+    if not balance_tasks and success_share is None:
+        return None
+    groups = task if balance_tasks else np.zeros_like(task)
+    w = np.zeros(len(task))
+    for g in np.unique(groups):
+        sel = groups == g
+        n_s, n_f = int((sel & success).sum()), int((sel & ~success).sum())
+        if success_share is None or n_s == 0 or n_f == 0:
+            w[sel] = 1.0 / sel.sum()
+        else:
+            w[sel & success] = success_share / n_s
+            w[sel & ~success] = (1.0 - success_share) / n_f
+    return w
 
 
 def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
-                    num_workers: int = 0, seed: int = 0, state: str = "pca", balance_tasks: bool = False):
+                    num_workers: int = 0, seed: int = 0, state: str = "pca", balance_tasks: bool = False,
+                    success_share: float | None = None):
     """A LightningDataModule with the train split for fitting and the val split for val/loss.
 
     ``balance_tasks``: training clips are drawn with replacement, each task equally likely.
@@ -141,8 +158,9 @@ def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int,
 
         def train_dataloader(self):
             g = torch.Generator().manual_seed(seed)
-            if balance_tasks:
-                w = torch.as_tensor(task_balanced_weights(self.train_set.task), dtype=torch.double)
+            w = sampling_weights(self.train_set.task, self.train_set.success, balance_tasks, success_share)
+            if w is not None:
+                w = torch.as_tensor(w, dtype=torch.double)
                 sampler = torch.utils.data.WeightedRandomSampler(w, len(w), replacement=True, generator=g)
                 return torch.utils.data.DataLoader(self.train_set, batch_size=batch_size, sampler=sampler,
                                                    drop_last=True, num_workers=num_workers,

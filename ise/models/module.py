@@ -25,7 +25,8 @@ from ise.models.upsampler import Upsampler
 class VideoDiffusionModule(L.LightningModule):
     def __init__(self, unet: dict, lr: float = 1e-4, ema_decay: float = 0.995, p_drop_state: float = 0.5,
                  p_drop_mode: float = 0.5, num_timesteps: int = 100, sampling_steps: int = 25,
-                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0, data: dict | None = None):
+                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0, data: dict | None = None,
+                 p_plan: float = 0.5, state_lr_mult: float = 1.0):
         super().__init__()
         self.save_hyperparameters()
         self.net = VideoUNet(UNetConfig(**unet))
@@ -35,7 +36,7 @@ class VideoDiffusionModule(L.LightningModule):
 
     # ------------------------------------------------------------------ training
     def _modes(self, success: torch.Tensor) -> torch.Tensor:
-        plan = success & (torch.rand(success.shape, device=success.device) < 0.5)
+        plan = success & (torch.rand(success.shape, device=success.device) < self.hparams.get("p_plan", 0.5))
         mode = torch.where(plan, MODE_PLAN, MODE_IDENTIFY)
         drop = torch.rand(success.shape, device=success.device) < self.hparams.p_drop_mode
         return torch.where(drop, MODE_NULL, mode).long()
@@ -82,7 +83,14 @@ class VideoDiffusionModule(L.LightningModule):
                  batch_size=video.shape[0])
 
     def configure_optimizers(self):
-        return torch.optim.Adam(self.net.parameters(), lr=self.hparams.lr, betas=(0.9, 0.99))
+        mult = self.hparams.get("state_lr_mult", 1.0)
+        if mult == 1.0:  # one group, as checkpoints written before the multiplier existed
+            return torch.optim.Adam(self.net.parameters(), lr=self.hparams.lr, betas=(0.9, 0.99))
+        state = [p for n, p in self.net.named_parameters() if n.startswith(("state_skip.", "cond.state."))]
+        ids = {id(p) for p in state}
+        rest = [p for p in self.net.parameters() if id(p) not in ids]
+        groups = [{"params": rest}] + ([{"params": state, "lr": self.hparams.lr * mult}] if state else [])
+        return torch.optim.Adam(groups, lr=self.hparams.lr, betas=(0.9, 0.99))
 
     # ------------------------------------------------------------------ sampling
     @torch.no_grad()
@@ -95,6 +103,8 @@ class VideoDiffusionModule(L.LightningModule):
         b = first.shape[0]
         modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
         scale = self.hparams.guidance_scale if guidance_scale is None else guidance_scale
+        if state is None:  # the null embedding: guidance would only repeat the same prediction
+            scale = 0.0
 
         def cond(x, t):
             return net(x, first, t, task, state, state_mask, modes)

@@ -42,6 +42,10 @@ RESUMABLE = {"max_steps", "val_every_n_steps", "sample_every_n_steps", "checkpoi
              "sr_batch_size", "sr_base_channels", "num_workers", "accelerator", "devices", "strategy",
              "num_nodes", "precision", "mlflow_experiment"}
 
+ADDED_LATER = {"state_skip": False, "state_lr_mult": 1.0, "success_share": None, "p_plan": 0.5}
+"""Model params added after models were written: the value a saved ``params.json`` without them
+was trained with (so a model trained before they existed is kept when they are left at that value)."""
+
 
 def _set_aside_if_incompatible(p, video_dir: Path) -> None:
     """Keep `video_dir` for resuming only if its model params match ``p``; else move it aside (not delete)."""
@@ -49,7 +53,8 @@ def _set_aside_if_incompatible(p, video_dir: Path) -> None:
     now = {k: v for k, v in json.loads(json.dumps(asdict(p))).items() if k not in RESUMABLE}
     if video_dir.exists() and (video_dir / "last.ckpt").exists():
         old = json.loads(saved.read_text()) if saved.exists() else None
-        old = {k: v for k, v in old.items() if k not in RESUMABLE} if old is not None else None
+        old = ({**ADDED_LATER, **{k: v for k, v in old.items() if k not in RESUMABLE}} if old is not None
+               else None)
         if old != now:
             n = 1
             while video_dir.with_name(f"{video_dir.name}.prev-{n}").exists():
@@ -77,15 +82,17 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     precision = resolve_precision(p.precision, p.accelerator)
     _set_aside_if_incompatible(p, video_dir)
     dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
-                         p.balance_tasks)
+                         p.balance_tasks, p.success_share)
     dm.setup()
     state_dim = dm.train_set.states.shape[1]
     unet = {"base_channels": p.base_channels, "channel_mult": tuple(p.channel_mult), "num_res_blocks": p.num_res_blocks,
-            "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": 5}
+            "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": 5,
+            "state_skip": p.state_skip}
     # the planner reads these back from the checkpoint to build its state vectors the same way
     data_info = {"state": p.state, "encoder": p.encoder, "resolution": p.resolution, "tasks": list(p.tasks)}
     module = VideoDiffusionModule(unet, p.lr, p.ema_decay, p.p_drop_state, p.p_drop_mode, p.num_timesteps,
-                                  p.sampling_steps, p.min_snr_gamma, p.guidance_scale, data_info)
+                                  p.sampling_steps, p.min_snr_gamma, p.guidance_scale, data_info, p.p_plan,
+                                  p.state_lr_mult)
     n_params = sum(x.numel() for x in module.net.parameters())
     log.info("video model: %.2fM parameters, precision %s, %d train / %d val clips", n_params / 1e6, precision,
              len(dm.train_set), len(dm.val_set))
@@ -100,7 +107,8 @@ def train_all(p, raw: Path, emb_dir: Path, out: Path) -> dict:
     from lightning.pytorch.callbacks import ModelCheckpoint
 
     ckpt = ModelCheckpoint(dirpath=video_dir, filename="step{step:06d}", auto_insert_metric_name=False, every_n_train_steps=p.checkpoint_every_n_steps,
-                           save_last=True, save_top_k=1, monitor=None)
+                           save_last=True, save_top_k=1, monitor=None,
+                           enable_version_counter=False)  # a moved directory still overwrites its own last.ckpt
     gifs = SampleGifs(dm.val_set, p.sample_every_n_steps, video_dir / "samples")
     trainer = L.Trainer(max_steps=p.max_steps, accelerator=p.accelerator, devices=_devices(p.devices),
                         strategy=p.strategy, num_nodes=p.num_nodes, precision=precision, logger=logger,

@@ -86,6 +86,7 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
     env.reset(seed=seed, options={"hidden": hidden})
     obs = env.observe("object")
     wrist = env.render_segmentation("wrist")
+    goal = env.visible_state().get("goal")  # push bar's goal disk, which its controller pushes towards
     first = obs["rgb"]
     failed_plans, failed_videos, failed_clips = [], [], []
     attempts, videos = [], []
@@ -128,7 +129,7 @@ def run_trial(ctx: TaskContext, v: Variant, p, seed: int, hidden, record: bool =
         sec["reject"] = time.perf_counter() - t0
         plan = out["frames"][pick]
         dec = decode_plan(ctx.task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
-                          params=ctx.action_params)
+                          goal=goal, params=ctx.action_params)
         sec["action"] = dec.seconds["total"]
         t0 = time.perf_counter()
         env.reset(seed=seed, options={"hidden": hidden})

@@ -161,6 +161,10 @@ def test_decode_plan_rejects_bad_inputs_with_clear_errors():
         decode_plan("open_box", plan, depth, mask, cmat, wrist_mask=np.zeros_like(mask))
     with pytest.raises(ValueError, match="tracks the robot wrist"):
         decode_plan("push_bar", plan, depth, mask, cmat)
+    with pytest.raises(ValueError, match="pass goal="):
+        decode_plan("push_bar", plan, depth, mask, cmat, wrist_mask=mask)
+    with pytest.raises(ValueError, match="goal must be"):
+        decode_plan("push_bar", plan, depth, mask, cmat, wrist_mask=mask, goal=np.zeros(2))
     with pytest.raises(ValueError, match="cmat"):
         decode_plan("open_box", plan, depth, mask, cmat[:, :3])
     with pytest.raises(ValueError, match="unknown task"):
@@ -174,9 +178,18 @@ def test_calibration_fits_lines_per_regime_and_measures_signs():
     x = np.linspace(-0.1, 0.1, 21)
     feats = [{"offset": v, "contact_frame": 3.0} for v in x] + [{"offset": v, "contact_frame": 1.0} for v in x]
     guesses = list(0.9 * x + 0.01) + list(1.2 * x - 0.02)
-    cal = fit_calibration("push_bar", feats, guesses)
+    cal = fit_calibration("pick_bar", feats, guesses)
     assert cal["late"]["coef"][0] == pytest.approx(0.9) and cal["early"]["coef"][0] == pytest.approx(1.2)
-    assert apply_calibration("push_bar", {"offset": 0.05, "contact_frame": 4.0}, cal) == pytest.approx(0.055)
+    assert apply_calibration("pick_bar", {"offset": 0.05, "contact_frame": 4.0}, cal) == pytest.approx(0.055)
+    # push bar reads more features (approach direction, where in the view): coefficients fitted jointly
+    rng = np.random.default_rng(0)
+    extra = {n: rng.normal(size=42) for n in ("approach_cos", "bar_x", "bar_y", "wrist_u", "wrist_v")}
+    feats = [{**f, **{n: float(v[i]) for n, v in extra.items()}} for i, f in enumerate(feats)]
+    guesses = [g + 0.03 * extra["approach_cos"][i] - 0.01 * extra["wrist_u"][i] for i, g in enumerate(guesses)]
+    cal = fit_calibration("push_bar", feats, guesses)
+    assert cal["features"][:2] == ["offset", "approach_cos"]
+    assert cal["late"]["coef"] == pytest.approx([0.9, 0.03, 0, 0, -0.01, 0], abs=1e-9)
+    assert cal["early"]["coef"] == pytest.approx([1.2, 0.03, 0, 0, -0.01, 0], abs=1e-9)
     # discrete: which mode lies above the threshold is fitted, in either orientation
     for sign in (1.0, -1.0):
         f = [{"dx": sign * v, "handle_motion": 0.1} for v in (-0.1, -0.08, 0.09, 0.12)]
@@ -205,7 +218,8 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
         assert result.success
         plan = result.frames[subsample_indices(16, N_PLAN_FRAMES)]
         assert np.array_equal(plan[0], obs["rgb"])
-        decoded = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist)
+        decoded = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
+                              goal=env.visible_state().get("goal"))
     finally:
         env.close()
     assert decoded.subgoals.shape == (N_PLAN_FRAMES, 3)

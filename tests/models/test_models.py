@@ -131,3 +131,43 @@ def test_frozen_network_passes_gradients_only_to_the_embedding():
     d.loss(lambda xt, t: net(xt, first, t, task, e, torch.tensor([False]), torch.tensor([MODE_IDENTIFY])),
            x, torch.tensor([40])).mean().backward()
     assert e.grad is None or float(e.grad.abs().sum()) == 0
+
+
+def test_sampling_weights_balance_tasks_and_successes():
+    from ise.data.datamodule import sampling_weights
+
+    task = np.array([0] * 8 + [1] * 2)
+    success = np.array([True, False, False, False, False, False, False, False, True, False])
+    assert sampling_weights(task, success, False, None) is None
+    w = sampling_weights(task, success, True, None)
+    assert np.allclose(w, 1.0 / np.bincount(task)[task])  # each task's weights sum to 1
+    w = sampling_weights(task, success, True, 0.25)
+    assert np.isclose(w.sum(), 2.0)
+    assert np.isclose(w[(task == 0) & success].sum(), 0.25)  # the one success of task 0
+    assert np.isclose(w[(task == 1) & success].sum(), 0.25)
+    assert np.allclose(w[(task == 0) & ~success], 0.75 / 7)
+    w = sampling_weights(task, success, False, 0.5)  # over all clips
+    assert np.isclose(w[success].sum(), 0.5)
+    only = sampling_weights(np.zeros(3, int), np.ones(3, bool), True, 0.25)  # no failures: all weight stays
+    assert np.allclose(only, 1 / 3)
+
+
+def test_state_skip_starts_at_zero_and_learns_only_where_the_state_is_kept():
+    import dataclasses
+
+    torch.manual_seed(0)
+    plain = _randomised(VideoUNet(TINY))
+    skip = VideoUNet(dataclasses.replace(TINY, state_skip=True))
+    missing = skip.load_state_dict(plain.state_dict(), strict=False).missing_keys
+    assert sorted(missing) == ["state_skip.bias", "state_skip.weight"]
+    x, first, task, state = _batch()
+    t, keep, mode = torch.tensor([10, 60]), torch.tensor([True, False]), torch.tensor([MODE_PLAN, MODE_PLAN])
+    out = skip(x, first, t, task, state, keep, mode)
+    assert torch.equal(out, plain(x, first, t, task, state, keep, mode))  # zero-init: the same function
+    out.square().mean().backward()
+    g = skip.state_skip.weight.grad
+    assert g is not None and float(g.abs().sum()) > 0
+    # the sample whose state is dropped (null token) contributes nothing to the skip's gradient
+    skip.zero_grad()
+    skip(x[1:], first[1:], t[1:], task[1:], state[1:], keep[1:], mode[1:]).square().mean().backward()
+    assert float(skip.state_skip.weight.grad.abs().sum()) == 0
