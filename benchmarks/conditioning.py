@@ -27,18 +27,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 
-def _value(row, col: str):
-    v = row[f"{col}_value"]
-    return row[col] if v is None or (isinstance(v, float) and np.isnan(v)) else float(v)
-
-
 def probe_task(task: str, planner, raw: Path, emb_dir: Path, per_task: int, action_params, split: str = "heldout",
                seed: int = 0) -> dict:
     from ise.action import decode_plan
     from ise.constants import TASKS
     from ise.data.datamodule import model_states
     from ise.data.embeddings import load_embeddings
-    from ise.data.index import read_index
+    from ise.data.index import read_index, row_value
     from ise.envs import make_env, oracle_guess, rollout
 
     encoder = (planner.module.hparams.get("data") or {}).get("encoder", "pixels")
@@ -52,15 +47,16 @@ def probe_task(task: str, planner, raw: Path, emb_dir: Path, per_task: int, acti
     for j in tqdm(held, desc=f"conditioning {task}", leave=False):
         obj = int(emb["object_ids"][j])
         row = rows[rows["object_id"] == obj].iloc[0]
-        hidden, scene = _value(row, "hidden"), int(row["seed"])
+        hidden, scene = row_value(row, "hidden"), int(row["seed"])
         correct = oracle_guess(task, hidden)
         env.reset(seed=scene, options={"hidden": hidden})
         obs = env.observe("object")
         wrist = env.render_segmentation("wrist")
+        goal = env.visible_state().get("goal")
         for name, st in (("null", None), ("oracle", states[j:j + 1])):
             plan = planner.plan(obs["rgb"], TASKS.index(task), st, 1, seed + obj)["frames"][0]
             dec = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
-                              goal=env.visible_state().get("goal"), params=action_params)
+                              goal=goal, params=action_params)
             env.reset(seed=scene, options={"hidden": hidden})
             ok = bool(rollout(env, dec.guess, render=False).success)
             err = (float(dec.guess != correct) if isinstance(correct, str) else abs(float(dec.guess) - float(correct)))

@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 from ise.action import apply_calibration, extract_features, fit_calibration, load_calibration
 from ise.action.decode import CALIBRATION_PATH
 from ise.constants import TASKS
-from ise.data.index import load_frames, read_index
+from ise.data.index import load_frames, read_index, row_value
 from ise.encoders import subsample_indices
 from ise.envs import make_env, rollout
 from ise.envs.spec import get_spec
@@ -49,10 +49,6 @@ def degrade(plan: np.ndarray, size: int) -> np.ndarray:
                                 interpolation=cv2.INTER_CUBIC) for f in plan])
 
 
-def _value(row, col: str):
-    return row[col] if np.isnan(row[f"{col}_value"]) else float(row[f"{col}_value"])
-
-
 def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance):
     """Features → (fit) → decoded guesses, errors and end-to-end success for one task's rows."""
     frames = load_frames(rows, raw)
@@ -60,19 +56,20 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
     feats = {r: [] for r in RESOLUTIONS}
     seconds = []
     for _, row in tqdm(rows.iterrows(), total=len(rows), desc=f"decode {task}", leave=False):
-        env.reset(seed=int(row.seed), options={"hidden": _value(row, "hidden")})
+        env.reset(seed=int(row.seed), options={"hidden": row_value(row, "hidden")})
         obs = env.observe("object")
         wrist = env.render_segmentation("wrist")
+        goal = env.visible_state().get("goal")
         plan = frames[row.key][subsample_indices(len(frames[row.key]), 8)]
         for res in RESOLUTIONS:
             t0 = time.perf_counter()
             f, _ = extract_features(task, plan if res == "native" else degrade(plan, params.degrade_size),
                                     obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
-                                    goal=env.visible_state().get("goal"), params=params)
+                                    goal=goal, params=params)
             feats[res].append(f)
             if res == "native":
                 seconds.append(time.perf_counter() - t0)
-    guesses = [_value(r, "guess") for _, r in rows.iterrows()]
+    guesses = [row_value(r, "guess") for _, r in rows.iterrows()]
     calib = None
     if fit:
         sel = [i for i in range(len(rows)) if calib_fit_rows[i]]
@@ -89,7 +86,7 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
         e2e = np.full(len(rows), np.nan)
         for i in tqdm(np.nonzero(success)[0], desc=f"execute {task} {res}", leave=False):
             row = rows.iloc[i]
-            env.reset(seed=int(row.seed), options={"hidden": _value(row, "hidden")})
+            env.reset(seed=int(row.seed), options={"hidden": row_value(row, "hidden")})
             e2e[i] = float(rollout(env, decoded[i], render=False).success)
         block = {}
         for gname, gsel in groups.items():

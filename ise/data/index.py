@@ -28,6 +28,13 @@ def _value(x) -> float:
     return float(x) if isinstance(x, (int, float)) else float("nan")
 
 
+def row_value(row, col: str) -> float | str:
+    """An index row's ``hidden`` or ``guess`` as the env takes it: the float of ``<col>_value``, or
+    the mode name for the discrete tasks."""
+    v = row[f"{col}_value"]
+    return row[col] if np.isnan(v) else float(v)
+
+
 def rows_to_table(rows: Iterable[dict]):
     """A pyarrow Table with the index columns, sorted by (task, object_id, attempt)."""
     import pyarrow as pa

@@ -36,7 +36,7 @@ class VideoDiffusionModule(L.LightningModule):
 
     # ------------------------------------------------------------------ training
     def _modes(self, success: torch.Tensor) -> torch.Tensor:
-        plan = success & (torch.rand(success.shape, device=success.device) < self.hparams.get("p_plan", 0.5))
+        plan = success & (torch.rand(success.shape, device=success.device) < self.hparams.p_plan)
         mode = torch.where(plan, MODE_PLAN, MODE_IDENTIFY)
         drop = torch.rand(success.shape, device=success.device) < self.hparams.p_drop_mode
         return torch.where(drop, MODE_NULL, mode).long()
@@ -83,7 +83,7 @@ class VideoDiffusionModule(L.LightningModule):
                  batch_size=video.shape[0])
 
     def configure_optimizers(self):
-        mult = self.hparams.get("state_lr_mult", 1.0)
+        mult = self.hparams.state_lr_mult
         if mult == 1.0:  # one group, as checkpoints written before the multiplier existed
             return torch.optim.Adam(self.net.parameters(), lr=self.hparams.lr, betas=(0.9, 0.99))
         state = [p for n, p in self.net.named_parameters() if n.startswith(("state_skip.", "cond.state."))]

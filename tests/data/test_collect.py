@@ -83,3 +83,14 @@ def test_truncated_or_missing_shard_is_a_clear_error(tmp_path):
     rows2, stats = collect(tmp_path, ["turn_faucet"], counts, workers=1, progress=False, **KW)
     assert stats["episodes_collected"] == 2
     assert len(load_frames(index, tmp_path)) == 4
+
+
+def test_row_value_gives_floats_for_continuous_and_mode_names_for_discrete_tasks():
+    import pandas as pd
+
+    from ise.data.index import row_value
+
+    bar = pd.Series({"hidden": "0.105", "hidden_value": 0.105, "guess": "-0.0", "guess_value": -0.0})
+    box = pd.Series({"hidden": "slide", "hidden_value": float("nan"), "guess": "lift", "guess_value": float("nan")})
+    assert row_value(bar, "hidden") == 0.105 and isinstance(row_value(bar, "guess"), float)
+    assert row_value(box, "hidden") == "slide" and row_value(box, "guess") == "lift"
