@@ -7,7 +7,7 @@ Public API:
   ``wrist_subgoals``, ``seconds``). ``plan`` is uint8 (8, H, W, 3) with frame 0 = the current scene;
   ``depth``, ``mask`` (the object), ``wrist_mask`` and ``cmat`` come from the *real* first frame:
   ``env.observe("object")`` and ``env.render_segmentation("wrist")``. ``TRACKED`` says which masks a
-  task needs (the bars need the wrist's).
+  task needs (the bars and the brick need the wrist's).
 - ``extract_features`` (the same without the calibrated mapping), ``fit_calibration``,
   ``apply_calibration``, ``load_calibration`` (the committed ``ise/action/calibration.json``).
 - ``track_body`` → ``Track``: the AVDC tracker (template search + OpenCV flow, RANSAC, 6-DoF

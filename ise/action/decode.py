@@ -13,9 +13,10 @@ The AVDC recipe (REFERENCE B§2, A§10), with classical flow in place of GMFlow:
 
 What is tracked (``TRACKED``): the bar *and* the robot wrist for the bars (the bar's own motion does
 not tell where it was pushed or grasped: the wrist does, relative to the bar's visible centre, at
-the moment of contact, which the bar's first motion marks); the brick, lid or handle otherwise, with
-the wrist as a fallback for the discrete tasks when the lid or handle does not move (a plan that
-depicts a blocked attempt).
+the moment of contact, which the bar's first motion marks); the brick and the wrist for the brick
+(the hand holds still after letting go, which reads the push height more directly than the brick's
+peak, which falls between frames); the lid or handle otherwise, with the wrist as a fallback for box
+and faucet when the lid or handle does not move (a plan that depicts a blocked attempt).
 
 Features per task (world frame, m):
 
@@ -26,11 +27,12 @@ Features per task (world frame, m):
   ``approach_cos``, the cosine between the bar's axis and the line from the contact point to the
   goal disk, along which the controller approaches, and where in the view the contact happens
   (``bar_x``, ``bar_y``, ``wrist_u``, ``wrist_v``: the lifting's parallax depends on it).
-- slide brick: ``height_0 … height_7``, the brick's height in each frame (pixel lifted onto the ramp's
-  vertical plane), ``direct_height_1 … 7``, the same heights from frame 0 matched straight into each
-  frame, and ``peak``, the parabola vertex at the highest one. The guess is the height at
-  which the hand lets go; the brick then coasts up the frictionless wood, so the peak is the guess plus
-  an overshoot, but it falls between frames (see ``CONTINUOUS_MODELS``).
+- slide brick: the guess is the brick's height at which the hand lets go. ``x_0 … x_7`` and
+  ``height_0 … height_7``, the brick's position in each frame (pixel lifted onto the ramp's vertical
+  plane), ``direct_x_1 … 7`` / ``direct_height_1 … 7``, the same from frame 0 matched straight into
+  each frame, ``peak``, the parabola vertex at the highest one; and ``wrist_x`` / ``wrist_z``, where
+  the hand holds still in the last frame after its fixed retreat from the release point (see
+  ``CONTINUOUS_MODELS`` for how the two readings are combined).
 - open box: ``lift_score`` = the lid's largest rise − its largest slide along −y; ``lid_motion``;
   ``wrist_lift_score`` (the wrist's, at the last frame) for plans whose lid stays put.
 - turn faucet: ``dx``, the largest x displacement of the handle's lever (open turns it towards +x);
@@ -80,13 +82,13 @@ N_PLAN_FRAMES = 8
 TRACKED: dict[str, tuple[str, ...]] = {
     "push_bar": ("object", "wrist"),
     "pick_bar": ("object", "wrist"),
-    "slide_brick": ("object",),
+    "slide_brick": ("object", "wrist"),
     "open_box": ("object", "wrist"),
     "turn_faucet": ("object", "wrist"),
 }
 """Segmentation targets (``env.observe(target)["mask"]``) each task's decoder uses; the first is
-``decode_plan``'s ``mask``; ``wrist`` is its ``wrist_mask`` (required for the bars, optional fallback
-for box and faucet)."""
+``decode_plan``'s ``mask``; ``wrist`` is its ``wrist_mask`` (required for the bars and the brick,
+optional fallback for box and faucet)."""
 
 CALIBRATION_PATH = Path(__file__).with_name("calibration.json")
 """Committed calibration constants, written by ``stages/action.py --fit``."""
@@ -97,6 +99,8 @@ STILL_EPS = 0.02
 """Box, faucet: the lid or the handle's lever "did not move" below this subgoal displacement (m); the
 wrist then decides."""
 MIN_MASK_PIXELS = 4
+WRIST_REQUIRED = ("push_bar", "pick_bar", "slide_brick")
+"""Tasks whose decoder always reads the wrist (box and faucet only fall back on it)."""
 
 
 # --- tracking --------------------------------------------------------------------------------------
@@ -253,27 +257,34 @@ def _vertex(z: np.ndarray) -> float:
 def _brick_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     # The brick slides without turning, in the vertical plane of the ramp, which faces the camera:
     # fit translations only, and lift each frame's tracked pixel onto that plane (a small body's fitted
-    # depth is its weakest direction). After the hand lets go, the brick coasts up the frictionless
-    # wood at constant deceleration, so its height near the peak is a parabola in time: the vertex of
-    # the three highest-around samples recovers a peak that falls between frames.
+    # depth is its weakest direction). Along the ramp (pitch 10.4°) the brick moves 5.4× farther in x
+    # than it rises, so its x on that plane is the sensitive reading of how far it was pushed.
     brick = track_body(plan, depth, mask, cmat, p, translation_only=True)
     normal = _facing_plane(cmat)
-    z = np.array([ray_plane(uv, cmat, brick.subgoals[0], normal)[2] for uv in brick.uv])
+    on_plane = np.array([ray_plane(uv, cmat, brick.subgoals[0], normal) for uv in brick.uv])
+    z = on_plane[:, 2]
     feats = {"peak": _vertex(z), "peak_frame": float(np.argmax(z))}
     feats.update({f"height_{t}": float(h) for t, h in enumerate(z)})
-    # A second, independent reading of each height: the frame-0 points matched straight into frame t
-    # (no chaining, so errors do not accumulate, but the brick's shading changes along the ramp). Alone
-    # it reads worse than the chained track; read out together they beat either (held-out successes:
-    # 1.6 against 2.0 mm mean error).
+    feats.update({f"x_{t}": float(x) for t, x in enumerate(on_plane[:, 0])})
+    # A second, independent reading of each position: the frame-0 points matched straight into frame t
+    # (no chaining, so errors do not accumulate, but the brick's shading changes along the ramp). Read
+    # out together with the chained track it beats either.
     uv0 = sample_points(mask, p.n_points, np.random.default_rng(p.seed), p.erode)
     centre = uv0.mean(0)
     for t in range(1, len(plan)):
         nxt, _ = track_points(plan[0], plan[t], uv0, method=p.flow, upsample=p.upsample, preset=p.dis_preset,
                               search_radius=p.search_radius, margin=p.crop_margin, motion_cost=p.motion_cost,
                               blur=p.match_blur)
-        feats[f"direct_height_{t}"] = float(ray_plane(centre + np.median(nxt - uv0, axis=0), cmat,
-                                                      brick.subgoals[0], normal)[2])
-    return feats, {"object": brick}
+        at = ray_plane(centre + np.median(nxt - uv0, axis=0), cmat, brick.subgoals[0], normal)
+        feats[f"direct_height_{t}"], feats[f"direct_x_{t}"] = float(at[2]), float(at[0])
+    # The hand: once the brick passes the guess it retreats by a fixed step and holds there (up and
+    # back, in the ramp's plane: the push keeps the hand at the brick's y) until the episode ends, so
+    # the last frame shows a still hand whose x is where it let go, 5.4 mm per mm of guess. The brick's
+    # peak, in contrast, falls between frames and must be interpolated.
+    wrist = track_body(plan, depth, wrist_mask, cmat, p, translation_only=True)
+    last = ray_plane(wrist.uv[-1], cmat, brick.subgoals[0], normal)
+    feats["wrist_x"], feats["wrist_z"] = float(last[0]), float(last[2])
+    return feats, {"object": brick, "wrist": wrist}
 
 
 def _box_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
@@ -362,7 +373,7 @@ def _check_inputs(task, plan, depth, mask, cmat, wrist_mask, goal=None):
     masks = {"mask": mask}
     if wrist_mask is not None:
         masks["wrist_mask"] = wrist_mask
-    elif "wrist" in TRACKED[task] and task in ("push_bar", "pick_bar"):
+    elif task in WRIST_REQUIRED:
         raise ValueError(f"task {task!r} tracks the robot wrist: pass wrist_mask=env.observe('wrist')['mask']")
     if task == "push_bar":
         if goal is None:
@@ -416,8 +427,9 @@ CONTINUOUS_MODELS: dict[str, dict[str, Any]] = {
     "push_bar": {"features": ["offset", "approach_cos", "bar_x", "bar_y", "wrist_u", "wrist_v"],
                  "regime": "contact_frame", "split": 2},
     "pick_bar": {"features": ["offset"], "regime": "contact_frame", "split": 2},
-    "slide_brick": {"features": [f"height_{t}" for t in range(N_PLAN_FRAMES)]
-                    + [f"direct_height_{t}" for t in range(1, N_PLAN_FRAMES)], "regime": "peak_frame", "split": 4},
+    "slide_brick": {"features": [f"x_{t}" for t in range(N_PLAN_FRAMES)]
+                    + [f"direct_x_{t}" for t in range(1, N_PLAN_FRAMES)], "regime": "peak_frame", "split": 4,
+                    "precise": {"features": ["wrist_x", "wrist_z"], "agree": 0.005}},
 }
 """Continuous tasks: the features a linear map reads the guess from, and the observable that splits
 the plans into two timing regimes with one map each (``late``: regime feature ≥ split, else
@@ -425,12 +437,17 @@ the plans into two timing regimes with one map each (``late``: regime feature �
 while a success stops early (≈ 70–280 steps), so the same event lands on different frames: the bar
 is first moved by frame 1 in a failure and by frames 3–5 in a success; the brick peaks at frame 2–3
 or 4–5. Fitting one line across both regimes biases the rarer one (measured on push bar, 240 videos:
-11 mm against 5 mm mean error on successes). For the brick, the peak falls between frames and its
-height can only be interpolated: a linear read-out of all 8 tracked heights, fitted on ground-truth
-videos, does better than the parabola vertex (2.1 against 2.6 mm on held-out successes; with the true
-heights instead of tracked ones the read-out reaches 0.6 mm, so tracking is the limit, not the model).
-The brick's read-out also takes each height measured a second way, frame 0 matched straight into
-frame t (``direct_height_t``; see ``_brick_features``)."""
+11 mm against 5 mm mean error on successes).
+
+``precise`` (slide brick): a second map, fitted on all videos, from features that read the guess more
+directly, used whenever it agrees with the first within ``agree`` (m; 5 mm is the brick's success
+tolerance in ``reports/calibration/summary.json``), the first one otherwise. The brick's window is
+±5 mm of push height, so it needs about 1 mm decoding. Its peak falls between frames and can only be
+interpolated from all 8 positions (their x, along which the ramp moves the brick 5.4× farther than it
+rises: 0.67 mm mean error on the 209 success videos, 1.96 mm with the heights); the hand's still
+pose in the last frame reads 0.37 mm. At the generator's 32² the hand's chained track is lost on its
+big retreat step in about 1 video in 4 (5.5 mm), the brick's in fewer (1.8 mm): agreeing, they read
+1.4 mm."""
 
 
 def _lstsq(x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
@@ -446,7 +463,7 @@ def fit_calibration(task: str, features: list[dict[str, float]], guesses: list) 
 
     Continuous tasks: per timing regime (``CONTINUOUS_MODELS``), a least-squares linear map from the
     features to the guess; a regime with fewer training videos than coefficients + 2 borrows the map
-    fitted on all videos. Discrete tasks: a threshold on the object's feature and which mode lies above
+    fitted on all videos; where the task has a ``precise`` read-out, its map too (on all videos). Discrete tasks: a threshold on the object's feature and which mode lies above
     it (a sign is measured, never assumed), fitted on the videos where the object moved; for box and
     faucet a second threshold on the wrist's feature, for plans where it stayed still.
     """
@@ -460,6 +477,9 @@ def fit_calibration(task: str, features: list[dict[str, float]], guesses: list) 
         pooled = _lstsq(x, y)
         for name, sel in (("late", regime), ("early", ~regime)):
             out[name] = _lstsq(x[sel], y[sel]) if sel.sum() >= x.shape[1] + 3 else {**pooled, "pooled": True}
+        if "precise" in model:
+            xp = np.array([[f[n] for n in model["precise"]["features"]] for f in features], dtype=float)
+            out["precise"] = {**model["precise"], **_lstsq(xp, y)}
         return out
     labels = np.array(guesses)
     name, motion, wrist = DISCRETE_FEATURES[task]
@@ -483,14 +503,21 @@ DISCRETE_FEATURES = {
 """Discrete tasks: (object feature, object-motion feature, wrist feature used when the object is still)."""
 
 
+def _linear(m: dict[str, Any], features: dict[str, float], names: list[str]) -> float:
+    return float(np.dot(m["coef"], [features[n] for n in names]) + m["intercept"])
+
+
 def apply_calibration(task: str, features: dict[str, float], calib: dict[str, Any]) -> float | str:
     """The guess the calibrated mapping gives for one plan's features (continuous guesses are clipped
     to the task's guess range)."""
     spec = get_spec(task)
     if spec.continuous:
         m = calib["late"] if features[calib["regime"]] >= calib["split"] else calib["early"]
-        x = np.array([features[n] for n in calib["features"]], dtype=float)
-        guess = float(np.dot(m["coef"], x) + m["intercept"])
+        guess = _linear(m, features, calib["features"])
+        if "precise" in calib:
+            precise = _linear(calib["precise"], features, calib["precise"]["features"])
+            if abs(precise - guess) <= calib["precise"]["agree"]:
+                guess = precise
         return float(np.clip(guess, spec.guess_low, spec.guess_high))
     _, motion, _ = DISCRETE_FEATURES[task]
     rule = calib
@@ -565,8 +592,8 @@ def decode_plan(
             (``env.observe("object")["mask"]``: bar, brick, lid or faucet handle).
         cmat: (3, 4) camera matrix of the real scene (``env.observe()["cmat"]``).
         wrist_mask: (H, W) bool segmentation of the robot wrist (``env.observe("wrist")["mask"]``):
-            required for push_bar and pick_bar; optional for open_box and turn_faucet (used when the lid
-            or handle does not move); ignored for slide_brick.
+            required for push_bar, pick_bar and slide_brick; optional for open_box and turn_faucet (used
+            when the lid or handle does not move).
         goal: (3,) world position of the push-bar goal disk (``env.visible_state()["goal"]``, what the
             scripted controller pushes towards): required for push_bar, ignored otherwise.
         params: tracking settings (default: ``ActionParams()``, the params.yaml defaults).
@@ -574,7 +601,7 @@ def decode_plan(
 
     Raises:
         ValueError: unknown task; plan not uint8 with 8 frames of shape (H, W, 3); depth, mask or
-            camera matrix of the wrong shape or invalid; an empty mask; a bar task without wrist_mask;
+            camera matrix of the wrong shape or invalid; an empty mask; a bar or brick task without wrist_mask;
             push_bar without goal.
     """
     t0 = time.perf_counter()

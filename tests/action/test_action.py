@@ -161,6 +161,8 @@ def test_decode_plan_rejects_bad_inputs_with_clear_errors():
         decode_plan("open_box", plan, depth, mask, cmat, wrist_mask=np.zeros_like(mask))
     with pytest.raises(ValueError, match="tracks the robot wrist"):
         decode_plan("push_bar", plan, depth, mask, cmat)
+    with pytest.raises(ValueError, match="tracks the robot wrist"):
+        decode_plan("slide_brick", plan, depth, mask, cmat)
     with pytest.raises(ValueError, match="pass goal="):
         decode_plan("push_bar", plan, depth, mask, cmat, wrist_mask=mask)
     with pytest.raises(ValueError, match="goal must be"):
@@ -190,6 +192,22 @@ def test_calibration_fits_lines_per_regime_and_measures_signs():
     assert cal["features"][:2] == ["offset", "approach_cos"]
     assert cal["late"]["coef"] == pytest.approx([0.9, 0.03, 0, 0, -0.01, 0], abs=1e-9)
     assert cal["early"]["coef"] == pytest.approx([1.2, 0.03, 0, 0, -0.01, 0], abs=1e-9)
+    # slide brick: the hand's read-out decides where it agrees with the brick's within `agree`, the
+    # brick's otherwise (a hand track lost on its retreat step)
+    names = [f"x_{t}" for t in range(N_PLAN_FRAMES)] + [f"direct_x_{t}" for t in range(1, N_PLAN_FRAMES)]
+    feats, guesses = [], []
+    for i in range(60):
+        g = 0.13 + 0.001 * i
+        f = {n: float(v) for n, v in zip(names, rng.normal(size=len(names)))}
+        f.update(x_7=4.0 * g, wrist_x=5.4 * g - 0.2, wrist_z=float(rng.normal()), peak_frame=float(3 + i % 3))
+        feats.append(f)
+        guesses.append(g)
+    cal = fit_calibration("slide_brick", feats, guesses)
+    assert cal["precise"]["features"] == ["wrist_x", "wrist_z"] and cal["precise"]["agree"] == 0.005
+    probe = {**feats[30], "x_7": 4.0 * 0.162}  # the brick reads 0.162, the hand 0.160: they agree
+    assert apply_calibration("slide_brick", probe, cal) == pytest.approx(0.160, abs=1e-6)
+    probe["wrist_x"] = 5.4 * 0.19 - 0.2  # the hand reads 28 mm off the brick: the brick's reading
+    assert apply_calibration("slide_brick", probe, cal) == pytest.approx(0.162, abs=1e-6)
     # discrete: which mode lies above the threshold is fitted, in either orientation
     for sign in (1.0, -1.0):
         f = [{"dx": sign * v, "handle_motion": 0.1} for v in (-0.1, -0.08, 0.09, 0.12)]
@@ -202,7 +220,8 @@ def test_calibration_fits_lines_per_regime_and_measures_signs():
 
 
 @pytest.mark.sim
-@pytest.mark.parametrize("task,theta", [("open_box", "lift"), ("open_box", "slide"), ("pick_bar", 0.1)])
+@pytest.mark.parametrize("task,theta", [("open_box", "lift"), ("open_box", "slide"), ("pick_bar", 0.1),
+                                        ("slide_brick", 0.3)])
 def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
     os.environ.setdefault("MUJOCO_GL", "egl")
     from ise.encoders import subsample_indices
@@ -227,4 +246,5 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
     if isinstance(guess, str):
         assert decoded.guess == guess
     else:
-        assert abs(decoded.guess - guess) < 0.02  # calibration tolerance: 0.075
+        # inside the success tolerance (reports/calibration/summary.json: pick 0.075, brick 0.005)
+        assert abs(decoded.guess - guess) < {"pick_bar": 0.02, "slide_brick": 0.003}[task]
