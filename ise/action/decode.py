@@ -29,10 +29,10 @@ Features per task (world frame, m):
   (``bar_x``, ``bar_y``, ``wrist_u``, ``wrist_v``: the lifting's parallax depends on it).
 - slide brick: the guess is the brick's height at which the hand lets go. ``x_0 … x_7`` and
   ``height_0 … height_7``, the brick's position in each frame (pixel lifted onto the ramp's vertical
-  plane), ``direct_x_1 … 7`` / ``direct_height_1 … 7``, the same from frame 0 matched straight into
-  each frame, ``peak``, the parabola vertex at the highest one; and ``wrist_x`` / ``wrist_z``, where
-  the hand holds still in the last frame after its fixed retreat from the release point (see
-  ``CONTINUOUS_MODELS`` for how the two readings are combined).
+  plane; ``peak_frame``, the highest), ``direct_x_1 … 7``, the x from frame 0 matched straight into
+  each frame; and ``wrist_x`` / ``wrist_z``, where the hand holds still in the last frame after its
+  fixed retreat from the release point (see ``CONTINUOUS_MODELS`` for how the two readings are
+  combined).
 - open box: ``lift_score`` = the lid's largest rise − its largest slide along −y; ``lid_motion``;
   ``wrist_lift_score`` (the wrist's, at the last frame) for plans whose lid stays put.
 - turn faucet: ``dx``, the largest x displacement of the handle's lever (open turns it towards +x);
@@ -242,18 +242,6 @@ def _facing_plane(cmat: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
-def _vertex(z: np.ndarray) -> float:
-    """Peak of a sampled curve: the vertex of the parabola through the highest sample and its two
-    neighbours (exact for a parabola sampled at equal steps, whatever the step), or the highest
-    sample at either end."""
-    k = int(np.argmax(z))
-    if k == 0 or k == len(z) - 1:
-        return float(z[k])
-    a, b, c = z[k - 1], z[k], z[k + 1]
-    den = 2 * b - a - c
-    return float(b + (c - a) ** 2 / (8 * den)) if den > 1e-9 else float(b)
-
-
 def _brick_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     # The brick slides without turning, in the vertical plane of the ramp, which faces the camera:
     # fit translations only, and lift each frame's tracked pixel onto that plane (a small body's fitted
@@ -263,7 +251,7 @@ def _brick_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
     normal = _facing_plane(cmat)
     on_plane = np.array([ray_plane(uv, cmat, brick.subgoals[0], normal) for uv in brick.uv])
     z = on_plane[:, 2]
-    feats = {"peak": _vertex(z), "peak_frame": float(np.argmax(z))}
+    feats = {"peak_frame": float(np.argmax(z))}
     feats.update({f"height_{t}": float(h) for t, h in enumerate(z)})
     feats.update({f"x_{t}": float(x) for t, x in enumerate(on_plane[:, 0])})
     # A second, independent reading of each position: the frame-0 points matched straight into frame t
@@ -276,7 +264,7 @@ def _brick_features(plan, depth, mask, wrist_mask, cmat, p, goal=None):
                               search_radius=p.search_radius, margin=p.crop_margin, motion_cost=p.motion_cost,
                               blur=p.match_blur)
         at = ray_plane(centre + np.median(nxt - uv0, axis=0), cmat, brick.subgoals[0], normal)
-        feats[f"direct_height_{t}"], feats[f"direct_x_{t}"] = float(at[2]), float(at[0])
+        feats[f"direct_x_{t}"] = float(at[0])
     # The hand: once the brick passes the guess it retreats by a fixed step and holds there (up and
     # back, in the ramp's plane: the push keeps the hand at the brick's y) until the episode ends, so
     # the last frame shows a still hand whose x is where it let go, 5.4 mm per mm of guess. The brick's
