@@ -131,6 +131,11 @@ stages:
       - conditioning
       - action
       - encode.weights
+      - evaluate.sampling_steps
+      - evaluate.solver
+      - evaluate.timestep_spacing
+      - evaluate.guidance_scale
+      - evaluate.guidance_steps
     outs:
       - reports/conditioning/records.jsonl:
           cache: false

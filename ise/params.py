@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, Union
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic.fields import FieldInfo
 
 from ise.constants import TASKS, Task
@@ -372,8 +372,8 @@ class ConditioningParams(SectionModel):
     upsample: bool = True
     """Super-resolve plans to 128² before decoding, as `evaluate` does (false: bicubic)."""
     guidance_scale: float | None = Field(None, ge=0.0)
-    """Classifier-free guidance scale for the conditioned plans; null: the model's
-    (`train.guidance_scale`), as `evaluate` samples."""
+    """Classifier-free guidance scale for the conditioned plans; null: `evaluate.guidance_scale`
+    (whose null is the model's `train.guidance_scale`), as `evaluate` samples."""
     cross: Literal["nearest", "any"] = "nearest"
     """The same-θ training object of the `cross` condition: on the training layout whose first frame
     is nearest to the probed scene's (as retrieval with `evaluate.match_layout` returns it), or any."""
@@ -444,12 +444,12 @@ class EvaluateParams(SectionModel):
     and the baselines bc, cql (their policy picks each guess: trained by the baselines stage)."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated."""
-    n_trials: int = Field(4, ge=1)
+    n_trials: int = Field(8, ge=1)
     """T: trials per (variant, task) unless `n_trials_by_variant` says otherwise; trial i uses seed
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
-        default_factory=lambda: {"avdc": 16, "ours": 16, "bc": 16, "cql": 16})
+        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)
@@ -476,6 +476,21 @@ class EvaluateParams(SectionModel):
     """K of the rejection module: L2 on raw pixels, or DINOv2 cosine (needs DINOv2 weights: encode.weights)."""
     upsample: bool = True
     """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""
+    sampling_steps: int | None = Field(6, ge=1)
+    """Sampler steps per plan; null: the model's `train.sampling_steps` (25, the paper's DDIM count).
+    The `conditioning` stage plans with the same sampler."""
+    solver: Literal["ddim", "dpmpp"] = "dpmpp"
+    """Sampler: DDIM (η = 0, the paper's) or DPM-Solver++ 2M (`ise.models.diffusion.SOLVERS`; needs
+    `timestep_spacing: trailing`)."""
+    guidance_scale: float | None = Field(None, ge=0.0)
+    """Classifier-free guidance over the embedding, v_null + (1 + s)(v − v_null); null: the model's
+    (`train.guidance_scale`)."""
+    guidance_steps: int | None = Field(None, ge=0)
+    """Guide only the first (noisiest) k sampler steps, where a plan's coarse layout is decided; the
+    rest use the conditioned prediction alone, a single-batch network call (null: every step)."""
+    timestep_spacing: Literal["leading", "trailing"] = "trailing"
+    """Sampler timesteps: `leading` (the paper's: 96, 92, …, 0 at 25 steps) or `trailing` (from t = 99
+    whatever the count; what few steps need; with ddim the count must divide the 100 timesteps)."""
     workers: int = Field(2, ge=1)
     """Parallel worker processes of the local backend (each runs torch with one thread); with Ray and
     no `ray_address`, the CPUs of the local Ray instance."""
@@ -489,6 +504,18 @@ class EvaluateParams(SectionModel):
     """Trials per (variant, task) whose plans and executions are logged as GIFs to MLflow."""
     mlflow_experiment: str = Field("evaluate", min_length=1)
     """MLflow experiment of the evaluation runs."""
+
+    @model_validator(mode="after")
+    def _solver_spacing(self):
+        if self.solver == "dpmpp" and self.timestep_spacing != "trailing":
+            raise ValueError("solver dpmpp needs timestep_spacing: trailing (diffusers' leading spacing "
+                             "skips the noisiest steps)")
+        return self
+
+    def sampler(self) -> dict:
+        """The sampler keywords of :meth:`ise.planning.planner.Planner.plan` (and the module's sample)."""
+        return {"steps": self.sampling_steps, "solver": self.solver, "spacing": self.timestep_spacing,
+                "guidance_scale": self.guidance_scale, "guidance_steps": self.guidance_steps}
 
     def trials_of(self, variant: str) -> int:
         """T of ``variant``: its `n_trials_by_variant` entry, else `n_trials`."""

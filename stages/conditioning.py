@@ -3,7 +3,7 @@
 Usage: python stages/conditioning.py --params params.yaml --models data/models --embeddings data/embeddings \
            --train-metrics reports/train/metrics.json --out reports/conditioning
 
-Per task, `conditioning.n_objects` fresh layouts, each planned with the null, the object's own and a
+Per task, `conditioning.n_objects` fresh layouts, each planned (with `evaluate`'s sampler) with the null, the object's own and a
 same-θ training object's embedding (`ise/eval/conditioning.py`), decoded and executed. Writes
 `<out>/summary.json` (per task and condition: success and guess error with s.e., paired differences
 to null; beside them train's per-task val/loss gaps) and `<out>/records.jsonl` (one line per object),
@@ -39,18 +39,20 @@ def main(argv: list[str] | None = None) -> None:
     p = load_section(args.params, "conditioning")
     action = load_section(args.params, "action")
     weights = load_section(args.params, "encode").weights
-    log.info("params: %s", p.model_dump())
+    sampler = load_section(args.params, "evaluate").sampler()  # plan as `evaluate` plans
+    log.info("params: %s; sampler %s", p.model_dump(), sampler)
     paths = {"models": args.models, "embeddings": args.embeddings, "weights": weights}
     t0 = time.perf_counter()
     result = measure(list(p.tasks), paths, action, p.n_objects, p.seed_start, p.workers, p.upsample,
-                     p.guidance_scale, p.cross)
+                     p.guidance_scale, p.cross, sampler=sampler)
     seconds = round(time.perf_counter() - t0, 1)
     metrics_file = Path(args.train_metrics)
     val = json.loads(metrics_file.read_text()).get("val_per_task", {}) if metrics_file.exists() else {}
     summary = {task: {**r["summary"], "val": val.get(task)} for task, r in result.items()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps({"tasks": summary, "seconds": seconds, "params": p.model_dump()},
+    (out / "summary.json").write_text(json.dumps({"tasks": summary, "seconds": seconds, "params": p.model_dump(),
+                                                  "sampler": sampler},
                                                  indent=1, sort_keys=True, default=str) + "\n")
     with (out / "records.jsonl").open("w") as f:
         for task, r in result.items():
@@ -60,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
         err = "guess_abs_error" if s["continuous"] else "guess_wrong"
         log.info("%s: success null %s / own %s / cross %s; %s null %s / own %s / cross %s", task,
                  *(_fmt(s[c]["success"]) for c in CONDITIONS), err, *(_fmt(s[c][err]) for c in CONDITIONS))
-    with start_run(p.mlflow_experiment, run_name="conditioning", params={"conditioning": p.model_dump()}):
+    with start_run(p.mlflow_experiment, run_name="conditioning", params={"conditioning": p.model_dump(), "sampler": sampler}):
         log_metrics_flat({t: {c: {k: v for k, v in s[c].items() if isinstance(v, (int, float))} for c in CONDITIONS}
                           for t, s in summary.items()})
         import mlflow

@@ -213,3 +213,12 @@ def test_train_preset_fills_only_the_null_size_fields():
                 assert getattr(got, key) == value, (preset, key)
         rest = set(P.TrainParams.model_fields) - set(sizes)
         assert {k: getattr(got, k) for k in rest} == {k: getattr(given, k) for k in rest}
+
+
+def test_sampler_params_reach_the_planner_and_reject_a_solver_spacing_clash(tmp_path):
+    p = P.load_section(write(tmp_path, "evaluate:\n  sampling_steps: 8\n  solver: dpmpp\n"
+                                       "  timestep_spacing: trailing\n"), "evaluate")
+    assert p.sampler() == {"steps": 8, "solver": "dpmpp", "spacing": "trailing", "guidance_scale": None,
+                           "guidance_steps": None}
+    with pytest.raises(P.ParamsError, match=r"evaluate: solver dpmpp needs timestep_spacing: trailing"):
+        P.load_section(write(tmp_path, "evaluate:\n  solver: dpmpp\n  timestep_spacing: leading\n"), "evaluate")

@@ -47,7 +47,7 @@ _WORKER: dict = {}
 
 
 def _init_worker(paths: dict, action_params, upsample: bool, guidance_scale: float | None = None,
-                 cross: str = "nearest") -> None:
+                 cross: str = "nearest", sampler: dict | None = None) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import cv2
     import torch
@@ -56,17 +56,18 @@ def _init_worker(paths: dict, action_params, upsample: bool, guidance_scale: flo
     torch.set_flush_denormal(True)
     cv2.setNumThreads(1)
     _WORKER.update(paths=paths, action=action_params, upsample=upsample, guidance=guidance_scale, cross=cross,
-                   ctx={})
+                   sampler=sampler, ctx={})
 
 
 def _context(task: str) -> dict:
     """Per worker and task: env, planner, retriever (encoder + PCA) and the training objects by θ."""
     w = _WORKER
     if task not in w["ctx"]:
+        sampler = dict(w["sampler"] or {})
+        if w["guidance"] is not None:  # conditioning.guidance_scale overrides evaluate's
+            sampler["guidance_scale"] = w["guidance"]
         planner = next(iter(w["ctx"].values()))["planner"] if w["ctx"] else load_planner(
-            Path(w["paths"]["models"]), w["upsample"])
-        if w["guidance"] is not None:
-            planner.module.hparams.guidance_scale = w["guidance"]
+            Path(w["paths"]["models"]), w["upsample"], sampler)
         encoder_name = (planner.module.hparams.get("data") or {}).get("encoder", "pixels")
         emb = load_embeddings(Path(w["paths"]["embeddings"]) / encoder_name / f"{task}.npz")
         states = model_states(emb, planner.state_kind)
@@ -165,8 +166,10 @@ def summarise_task(records: list[dict], continuous: bool) -> dict:
 
 def measure(tasks: list[str], paths: dict, action_params, n_objects: int, seed_start: int, workers: int = 2,
             upsample: bool = True, guidance_scale: float | None = None,
-            cross: str = "nearest", progress: bool = True) -> dict:
-    """Probe ``n_objects`` fresh layouts per task (in ``workers`` processes); per-task summaries and records."""
+            cross: str = "nearest", progress: bool = True, sampler: dict | None = None) -> dict:
+    """Probe ``n_objects`` fresh layouts per task (in ``workers`` processes); per-task summaries and records.
+
+    ``sampler``: the planner's sampler keywords (``EvaluateParams.sampler``; None: the model's DDIM)."""
     planner = load_planner(Path(paths["models"]), upsample=False)
     encoder_name = (planner.module.hparams.get("data") or {}).get("encoder", "pixels")
     jobs = []
@@ -176,14 +179,15 @@ def measure(tasks: list[str], paths: dict, action_params, n_objects: int, seed_s
     records: dict[str, list] = {t: [] for t in tasks}
     bar = tqdm(total=len(jobs), desc="conditioning", unit="object", disable=not progress)
     if workers <= 1:
-        _init_worker(paths, action_params, upsample, guidance_scale, cross)
+        _init_worker(paths, action_params, upsample, guidance_scale, cross, sampler)
         results = map(_probe, jobs)
         for r in results:
             records[r["task"]].append(r)
             bar.update()
     else:
         with mp.get_context("spawn").Pool(workers, initializer=_init_worker,
-                                          initargs=(paths, action_params, upsample, guidance_scale, cross)) as pool:
+                                          initargs=(paths, action_params, upsample, guidance_scale, cross,
+                                                    sampler)) as pool:
             for r in pool.imap_unordered(_probe, jobs):
                 records[r["task"]].append(r)
                 bar.update()

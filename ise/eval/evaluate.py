@@ -75,7 +75,7 @@ def _init_worker(paths: dict, eval_params, action_params) -> None:
 
 def build_context(task: str, paths: dict, p, action_params, planner=None):
     """The TaskContext of ``task``: env, planner, retriever over the training videos, state vectors."""
-    planner = planner or load_planner(paths["models"], p.upsample)
+    planner = planner or load_planner(paths["models"], p.upsample, p.sampler())
     data = planner.module.hparams.get("data") or {}
     encoder_name = data.get("encoder", "pixels")
     emb = load_embeddings(Path(paths["embeddings"]) / encoder_name / f"{task}.npz")

@@ -30,7 +30,7 @@ RATIO = ("avdc", "ours")
 PAPER_COMPONENT = {"flow": "action"}
 """The paper's runtime keys under our names (its flow is our action module: flow + fit)."""
 RUNTIME_COLUMNS = ("retrieve", "refine", "retrieve+refine", "ddim", "upsample", "reject", "action", "encode", "policy",
-                   "execute", "total", "total_over_avdc")
+                   "execute", "total", "total_over_avdc", "per_attempt")
 CELL_KEYS = (REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE, "n_trials", "unsolved", "max_attempts")
 
 
@@ -107,6 +107,8 @@ def _runtime(records: dict[str, dict]) -> dict | None:
     out = {k: _mean([s[k] for s in sec if k in s]) for k in keys}
     if "retrieve" in out and "refine" in out:
         out["retrieve+refine"] = out["retrieve"] + out["refine"]
+    if out.get("total") is not None:
+        out["per_attempt"] = out["total"] + (out.get("execute") or 0.0)
     return out
 
 
@@ -427,7 +429,9 @@ def runtime_markdown(s: dict) -> str:
         "Ours: `seconds_per_replan` averaged over the tasks present. `total` is the planning time per "
         "replan, execution left out, as in the paper (where a failed execution costs "
         f"≈ {paper.EXECUTE_SECONDS:.0f} s). The paper's flow is shown under action; its numbers are on an "
-        f"{paper.RUNTIME_GPU}. total_over_avdc = total / avdc total.",
+        f"{paper.RUNTIME_GPU}. total_over_avdc = total / avdc total. `ddim` is the sampler's time "
+        "(`evaluate.solver`: DDIM or DPM-Solver++). per_attempt = total + execute: the wall seconds of one "
+        "attempt on this machine, its execution simulated.",
         "",
         _md_table(["variant", *RUNTIME_COLUMNS], rows),
         "## Time to first success (s)",

@@ -12,7 +12,7 @@ Symbols (Ho et al. 2020; Salimans & Ho 2022, "Progressive distillation", §4; Ha
   weight is max(min(SNR, γ), φ), which lifts the high-noise steps (SNR < φ) that min-SNR all but
   ignores (weight ≈ SNR: 0.006 at t = 95) — the steps where a plan's coarse layout is decided;
 - DDIM (Song et al. 2021, η = 0), 25 steps: diffusers' ``DDIMScheduler`` supplies the timesteps and the
-  update; the loop (with optional classifier-free guidance over the state embedding,
+  update (or ``DPMSolverMultistepScheduler``, DPM-Solver++ 2M, for fewer steps); the loop (with optional classifier-free guidance over the state embedding,
   v = v_null + (1 + s) · (v_cond − v_null), s = 0 is off) is written out in :meth:`VideoDiffusion.sample`.
 """
 
@@ -26,17 +26,30 @@ from torch import nn
 ModelFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (x_t, t) -> v
 
 
-def make_scheduler(num_timesteps: int = 100):
-    from diffusers import DDIMScheduler
+SOLVERS = ("ddim", "dpmpp")
+"""Samplers of :meth:`VideoDiffusion.sample`: DDIM (η = 0, the paper's) or DPM-Solver++ (2M, Lu et al.
+2022), whose second-order multistep update keeps plans close to many-step DDIM at a third of the steps."""
+SPACINGS = ("leading", "trailing")
+"""Timestep spacing (diffusers): `leading` (the paper's: 25 of 100 → 96, 92, …, 0; with few steps the
+first step is below t = T − 1) or `trailing` (starts at T − 1 whatever the count)."""
 
-    return DDIMScheduler(
-        num_train_timesteps=num_timesteps,
-        beta_schedule="squaredcos_cap_v2",
-        prediction_type="v_prediction",
-        clip_sample=False,
-        set_alpha_to_one=True,
-        timestep_spacing="leading",
-    )
+
+def make_scheduler(num_timesteps: int = 100, solver: str = "ddim", spacing: str = "leading"):
+    common = dict(num_train_timesteps=num_timesteps, beta_schedule="squaredcos_cap_v2",
+                  prediction_type="v_prediction", timestep_spacing=spacing)
+    if solver == "ddim":
+        from diffusers import DDIMScheduler
+
+        return DDIMScheduler(**common, clip_sample=False, set_alpha_to_one=True)
+    if solver == "dpmpp":
+        from diffusers import DPMSolverMultistepScheduler
+
+        if spacing != "trailing":  # diffusers' `leading` skips the noisiest quarter (25 steps: 75, 72, …)
+            raise ValueError(f"solver dpmpp needs timestep spacing 'trailing', got {spacing!r}")
+
+        return DPMSolverMultistepScheduler(**common, algorithm_type="dpmsolver++", solver_order=2,
+                                           lower_order_final=True, final_sigmas_type="zero")
+    raise ValueError(f"unknown solver {solver!r}: one of {SOLVERS}")
 
 
 class VideoDiffusion(nn.Module):
@@ -86,24 +99,37 @@ class VideoDiffusion(nn.Module):
                device: str | torch.device = "cpu", null_fn: ModelFn | None = None,
                guidance_scale: float = 0.0, steps: int | None = None,
                pair_fn: Callable[[torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]] | None = None,
+               solver: str = "ddim", spacing: str = "leading", guidance_steps: int | None = None
                ) -> torch.Tensor:
-        """DDIM (η = 0) from pure noise; returns x_0 of ``shape`` (not clamped, as the reference).
+        """DDIM (η = 0) or DPM-Solver++ from pure noise in ``steps`` steps (None: ``sampling_steps``);
+        returns x_0 of ``shape`` (not clamped, as the reference).
 
         Guidance needs v_null: from ``pair_fn(x, t) → (v_cond, v_null)`` (one network call on a doubled
-        batch, cheaper on a CPU) when given, else from ``null_fn``.
+        batch, cheaper on a CPU) when given, else from ``null_fn``. ``guidance_steps`` = k guides only
+        the first (noisiest) k steps, where a plan's coarse layout is decided (None: every step).
         """
-        sched = make_scheduler(self.num_timesteps)
-        sched.set_timesteps(steps or self.sampling_steps)
+        sched = make_scheduler(self.num_timesteps, solver, spacing)
+        steps = steps or self.sampling_steps
+        if solver == "dpmpp" and steps >= self.num_timesteps:  # its multistep update indexes past the end
+            raise ValueError(f"solver dpmpp needs fewer steps than the {self.num_timesteps} training timesteps, "
+                             f"got {steps}")
+        if solver == "ddim" and spacing == "trailing" and self.num_timesteps % steps:
+            # diffusers' DDIM steps to t − T // steps, off the trailing grid unless steps divides T
+            raise ValueError(f"solver ddim with trailing spacing needs a step count that divides the "
+                             f"{self.num_timesteps} training timesteps, got {steps}")
+        sched.set_timesteps(steps)
+        step_kw = {"eta": 0.0} if solver == "ddim" else {}
         x = torch.randn(shape, generator=generator, device=device)
         guided = bool(guidance_scale) and (pair_fn is not None or null_fn is not None)
-        for t in sched.timesteps:
+        for i, t in enumerate(sched.timesteps):
             tt = torch.full((shape[0],), int(t), device=device, dtype=torch.long)
-            if guided and pair_fn is not None:
+            guide = guided and (guidance_steps is None or i < guidance_steps)
+            if guide and pair_fn is not None:
                 v, v_null = (y.float() for y in pair_fn(x, tt))
             else:
                 v = model_fn(x, tt).float()
-                v_null = null_fn(x, tt).float() if guided else None
-            if guided:
+                v_null = null_fn(x, tt).float() if guide else None
+            if guide:
                 v = v_null + (1.0 + guidance_scale) * (v - v_null)
-            x = sched.step(v, t, x, eta=0.0).prev_sample
+            x = sched.step(v, t, x, **step_kw).prev_sample
         return x

@@ -127,8 +127,12 @@ class VideoDiffusionModule(L.LightningModule):
     def sample(self, first: torch.Tensor, task: torch.Tensor, state: torch.Tensor | None = None,
                state_mask: torch.Tensor | None = None, mode: int = MODE_PLAN,
                generator: torch.Generator | None = None, guidance_scale: float | None = None,
-               use_ema: bool = True) -> torch.Tensor:
-        """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w)."""
+               use_ema: bool = True, steps: int | None = None, solver: str = "ddim",
+               spacing: str = "leading", guidance_steps: int | None = None) -> torch.Tensor:
+        """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w).
+
+        ``steps`` (None: the trained ``sampling_steps``), ``solver``, ``spacing`` and ``guidance_steps``
+        choose the sampler (:meth:`VideoDiffusion.sample`)."""
         net = self.ema if use_ema else self.net
         b = first.shape[0]
         modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
@@ -150,7 +154,8 @@ class VideoDiffusionModule(L.LightningModule):
             return v[:b], v[b:]
 
         shape = (b, net.cfg.frames, net.cfg.channels, *first.shape[-2:])
-        return self.diffusion.sample(cond, shape, generator, first.device, null, scale, pair_fn=pair)
+        return self.diffusion.sample(cond, shape, generator, first.device, null, scale, steps=steps, pair_fn=pair,
+                                     solver=solver, spacing=spacing, guidance_steps=guidance_steps)
 
 
 class UpsamplerModule(L.LightningModule):

@@ -2,8 +2,8 @@
 
 :func:`load_planner` reads ``data/models/video/last.ckpt`` (EMA weights) and
 ``data/models/upsampler/last.ckpt``. :meth:`Planner.plan` turns the real first frame and n state
-vectors (or the null embedding) into n 8-frame plans: DDIM at the diffusion resolution, then
-super-resolution to the frame size. Sampling runs under bf16 autocast on AMX CPUs (as training did).
+vectors (or the null embedding) into n 8-frame plans: DDIM (or the sampler it is given) at the
+diffusion resolution, then super-resolution to the frame size. Sampling runs under bf16 autocast on AMX CPUs (as training did).
 """
 
 from __future__ import annotations
@@ -26,8 +26,11 @@ def autocast(enabled: bool):
     return torch.autocast("cpu", dtype=torch.bfloat16) if enabled else contextlib.nullcontext()
 
 
-def load_planner(models_dir: Path, upsample: bool = True):
-    """The Planner of a `train` stage output directory; clear errors when it is missing."""
+def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None):
+    """The Planner of a `train` stage output directory; clear errors when it is missing.
+
+    ``sampler``: keywords of the module's ``sample`` (``steps``, ``solver``, ``spacing``; see
+    ``EvaluateParams.sampler``); None samples as the model was trained to (DDIM, its step count)."""
     models_dir = Path(models_dir)
     ckpt = models_dir / "video" / "last.ckpt"
     if not ckpt.exists():
@@ -40,12 +43,13 @@ def load_planner(models_dir: Path, upsample: bool = True):
             raise FileNotFoundError(f"upsampler {sr_ckpt} is missing: run `dvc repro train` (train.sr_steps > 0) "
                                     "or set evaluate.upsample: false")
         sr = UpsamplerModule.load_from_checkpoint(sr_ckpt, map_location="cpu").net.eval()
-    return Planner(module, sr, bf16=has_amx())
+    return Planner(module, sr, bf16=has_amx(), sampler=sampler)
 
 
 class Planner:
-    def __init__(self, module, upsampler=None, bf16: bool = False):
+    def __init__(self, module, upsampler=None, bf16: bool = False, sampler: dict | None = None):
         self.module, self.upsampler, self.bf16 = module, upsampler, bf16
+        self.sampler = dict(sampler or {})
         data = module.hparams.get("data") or {}
         self.state_kind = data.get("state", "raw")
         self.resolution = int(data.get("resolution", 32))
@@ -79,7 +83,8 @@ class Planner:
         mask = None if states is None else torch.ones(n, dtype=torch.bool)
         t0 = time.perf_counter()
         with autocast(self.bf16):
-            fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed))
+            fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed),
+                                     **self.sampler)
         low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
         t1 = time.perf_counter()
         size = first.shape[0]

@@ -122,6 +122,7 @@ def test_runtime_averages_components_over_tasks_beside_the_paper(tmp_path):
     s = summary_of(d, variants=("avdc",))
     m = s["runtime"]["avdc"]["measured"]
     assert (m["ddim"], m["execute"], m["total"], m["total_over_avdc"]) == pytest.approx((2.0, 5.0, 3.0, 1.0))
+    assert m["per_attempt"] == pytest.approx(8.0)  # planning 3 + execution 5
     assert s["runtime"]["avdc"]["paper"] == {"label": "AVDC", "ddim": 0.777, "action": 1.564, "total": 2.341,
                                              "total_over_avdc": 1.0}
     assert "| paper: AVDC | – | – | – | 0.777 |" in report.runtime_markdown(s)

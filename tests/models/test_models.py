@@ -263,3 +263,42 @@ def test_guided_sampling_in_one_batched_call_equals_separate_calls():
                         guidance_scale=0.0)
     # guidance changes the plan, by far more than batching's rounding
     assert (batched - unguided).abs().max() > 10 * (batched - separate).abs().max()
+
+
+def _gaussian_v(diff: VideoDiffusion, sigma: float):
+    """The exact v-prediction for data x0 ~ N(0, σ² I): E[x0 | x_t] = √ᾱ σ² x_t / (ᾱ σ² + 1 − ᾱ)."""
+    def v(x, t):
+        a = diff.alphas_cumprod[t].reshape(-1, *([1] * (x.ndim - 1)))
+        x0 = a.sqrt() * sigma ** 2 * x / (a * sigma ** 2 + 1 - a)
+        return (a.sqrt() * x - x0) / (1 - a).sqrt()
+    return v
+
+
+def test_samplers_solve_the_probability_flow_of_gaussian_data():
+    # For Gaussian data x0 ~ N(0, σ²) the probability-flow ODE from x_t0 = z ends at
+    # x0 = σ z / √(ᾱ_t0 σ² + 1 − ᾱ_t0) exactly, so what is left is the sampler's discretisation error.
+    from ise.models.diffusion import make_scheduler
+
+    diff, sigma = VideoDiffusion(100, 25), 0.3
+    shape = (4, 2, 3, 4, 4)
+    z = torch.randn(shape, generator=torch.Generator().manual_seed(0))
+
+    def err(steps, solver):
+        sched = make_scheduler(100, solver, "trailing")
+        sched.set_timesteps(steps)
+        a = diff.alphas_cumprod[int(sched.timesteps[0])]
+        exact = sigma * z / (a * sigma ** 2 + 1 - a).sqrt()
+        x = diff.sample(_gaussian_v(diff, sigma), shape, torch.Generator().manual_seed(0), steps=steps,
+                        solver=solver, spacing="trailing")
+        return float((x - exact).abs().mean() / exact.abs().mean())
+
+    assert err(50, "ddim") < 0.06 and err(50, "dpmpp") < 0.01  # both converge; the second-order one faster
+    assert err(10, "dpmpp") < 0.75 * err(10, "ddim")
+    with pytest.raises(ValueError, match="unknown solver"):
+        diff.sample(_gaussian_v(diff, sigma), shape, steps=4, solver="euler")
+    with pytest.raises(ValueError, match="trailing"):
+        diff.sample(_gaussian_v(diff, sigma), shape, steps=4, solver="dpmpp", spacing="leading")
+    with pytest.raises(ValueError, match="divides"):
+        diff.sample(_gaussian_v(diff, sigma), shape, steps=8, solver="ddim", spacing="trailing")
+    with pytest.raises(ValueError, match="fewer steps"):
+        diff.sample(_gaussian_v(diff, sigma), shape, steps=100, solver="dpmpp", spacing="trailing")

@@ -263,3 +263,27 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
             assert bench.outcome(alone) == bench.outcome(old["ours"])
     finally:
         ctx.env.close()
+
+
+def test_planner_samples_with_the_sampler_it_is_given():
+    from ise.planning.planner import Planner
+
+    m = _tiny_module()
+    calls = []
+    m.ema.register_forward_hook(lambda mod, args, out: calls.append(args[0].shape[0]))
+    first = (np.random.default_rng(0).random((16, 16, 3)) * 255).astype(np.uint8)
+    st = np.ones((1, 4), np.float32)
+    default = Planner(m, None, bf16=False).plan(first, 0, st, 1, seed=0)
+    assert calls == [1] * 3  # the model's DDIM: 3 steps, guidance off (its scale is 0)
+    calls.clear()
+    fast = Planner(m, None, bf16=False, sampler={"steps": 2, "solver": "dpmpp", "spacing": "trailing",
+                                                 "guidance_scale": 1.0}).plan(first, 0, st, 1, seed=0)
+    assert calls == [2] * 2  # 2 steps, each conditioned and null in one doubled batch
+    assert not np.allclose(default["low"], fast["low"])
+    again = Planner(m, None, bf16=False, sampler={"steps": 2, "solver": "dpmpp", "spacing": "trailing",
+                                                  "guidance_scale": 1.0}).plan(first, 0, st, 1, seed=0)
+    assert np.array_equal(fast["low"], again["low"])
+    calls.clear()
+    Planner(m, None, bf16=False, sampler={"steps": 3, "guidance_scale": 1.0, "guidance_steps": 1}).plan(
+        first, 0, st, 1, seed=0)
+    assert calls == [2, 1, 1]  # only the noisiest step guided
