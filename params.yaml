@@ -74,7 +74,7 @@ train:
   p_drop_state: 0.2     # embedding -> null token with this probability in training
   p_drop_mode: 0.2      # mode -> null mode with this probability
   num_timesteps: 100
-  sampling_steps: 25    # DDIM steps
+  sampling_steps: 25    # DDIM steps of the plans train itself samples (plan quality, GIFs); evaluate.sampling_steps sets evaluation's
   min_snr_gamma: 5.0
   snr_floor: 1.0        # floor of the x0-space loss weight (1: high-noise steps weighted ~1 instead of ~SNR)
   guidance_scale: 1.0   # classifier-free guidance over the embedding; 0 = off (the paper's)
@@ -116,7 +116,7 @@ conditioning:
   n_objects: 40         # objects per task, each on a fresh layout with a θ of the training objects
   seed_start: 300000    # scene seeds (disjoint from collection, calibration and evaluation)
   upsample: true        # super-resolve plans before decoding, as evaluate does
-  guidance_scale: null  # classifier-free guidance of the conditioned plans; null: the model's (as evaluate)
+  guidance_scale: null  # classifier-free guidance of the conditioned plans; null: evaluate's (as evaluate plans)
   cross: nearest        # same-θ training object on the layout nearest to the scene (as match_layout retrieval) | any
   workers: 2
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
@@ -139,8 +139,8 @@ baselines:
 evaluate:
   variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql]  # SPEC §2 (also: attract)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
-  n_trials: 4           # T per (variant, task) unless n_trials_by_variant says otherwise
-  n_trials_by_variant: {avdc: 16, ours: 16, bc: 16, cql: 16}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant
+  n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
+  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant
   max_attempts: 14      # M
   seed_start: 200000    # trial seeds (disjoint from collection and calibration)
   n_candidates: 2       # n for the variants that reject / attract
@@ -152,6 +152,11 @@ evaluate:
   refine_batch: 1       # noise/timestep draws per refinement step
   reject_kernel: l2     # l2 on raw pixels | dinov2 (needs weights)
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
+  sampling_steps: 6     # sampler steps per plan; null: the model's (train.sampling_steps, 25). conditioning plans alike
+  solver: dpmpp         # ddim (the paper's) | dpmpp (DPM-Solver++ 2M, needs timestep_spacing: trailing)
+  guidance_scale: null  # classifier-free guidance over the embedding; null: the model's (train.guidance_scale)
+  guidance_steps: null  # guide only the first k (noisiest) sampler steps; null: every step
+  timestep_spacing: trailing  # leading (the paper's) | trailing (starts at t = 99 with any step count)
   workers: 2            # local worker processes (or the CPUs of a local Ray instance)
   backend: local        # local (process pool) | ray (one Ray task per trial; pip install 'ise[ray]')
   ray_address: null     # Ray cluster to join (e.g. auto); null: start a local instance

@@ -499,11 +499,14 @@ def plot_success_within_k(s: dict, path: Path) -> None:
 
 def conditioning_markdown(cond: dict) -> str:
     """``reports/tables/conditioning.md``: the conditioning stage's summary (``reports/conditioning/
-    summary.json``: its ``params`` and ``tasks``) as a caption and a table."""
-    p = cond["params"]
+    summary.json``: its ``params``, ``sampler`` and ``tasks``) as a caption and a table."""
+    p, smp = cond["params"], cond.get("sampler") or {}
+    steps = smp.get("steps") or "the model's"
+    sampler = f"{smp.get('solver', 'ddim')}, {steps} {smp.get('spacing', 'leading')} steps" if smp else "the model's DDIM"
     return ("# Do plans depend on the state embedding?\n\n"
             f"One plan per object on {p['n_objects']} unseen layouts per task (scene seeds from {p['seed_start']}), "
-            "the same DDIM noise for each embedding, decoded and executed; mean ± standard error over objects. "
+            f"the same noise for each embedding (sampler: {sampler}, as `evaluate` plans), decoded and executed; "
+            "mean ± standard error over objects. "
             "null: the null embedding (AVDC's first attempt); own: the object's own canonical embedding; "
             f"cross: a training object's with the same θ ({p['cross']} layout). val/loss gap: (null − embedding) "
             "/ null on the val clips.\n\n" + conditioning_table(cond["tasks"]))

@@ -78,3 +78,6 @@ def test_the_conditioning_table_shows_each_condition_beside_null():
     assert rows[1][7] == "+2.1 % |" and rows[2][7] == "– |"  # val/loss gap; missing shows –
     doc = conditioning_markdown({"params": {"n_objects": 2, "seed_start": 300_000, "cross": "nearest"}, "tasks": s})
     assert "on 2 unseen layouts per task (scene seeds from 300000)" in doc and doc.endswith(conditioning_table(s))
+    doc = conditioning_markdown({"params": {"n_objects": 2, "seed_start": 300_000, "cross": "nearest"}, "tasks": s,
+                                 "sampler": {"solver": "dpmpp", "steps": 6, "spacing": "trailing"}})
+    assert "(sampler: dpmpp, 6 trailing steps, as `evaluate` plans)" in doc
