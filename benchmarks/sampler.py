@@ -5,8 +5,9 @@ Usage: python benchmarks/sampler.py --models data/models --raw data/raw --embedd
 
 On held-out (val + test) layouts, one success clip per object (``--per-task`` per task), each planned
 from its real first frame with its own canonical embedding, classifier-free guidance at the model's
-scale (on every step, or on the first k: ``guided<k>``), the same noise for every sampler. Per sampler: PSNR of its plan against the reference sampler's
-(DDIM, 25 leading steps: what `evaluate` used before), PSNR against the ground-truth clip, and wall
+scale (on every step, or on the first k: ``guided<k>``), the same noise for every sampler. Per
+sampler: PSNR of its plan against the reference sampler's (DDIM, 25 leading steps: what `evaluate`
+used before), PSNR against the ground-truth clip, and wall
 seconds of one replan's sampling (n = 2 candidates, one torch thread, as an `evaluate` worker),
 median over repeats, with its ratio to the reference measured in the same run. Fidelity here is a
 filter only: what a sampler does to executed success is measured by the `conditioning` stage.
@@ -19,9 +20,9 @@ import json
 import platform
 import statistics
 import time
+from collections import Counter
 from pathlib import Path
 
-import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -45,15 +46,16 @@ def _name(s: dict) -> str:
 
 def heldout_items(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, state: str, per_task: int) -> list:
     clips, _ = load_clips(raw, emb_dir, ["val", "test"], tasks, resolution, state=state)
-    seen, items = {}, []
+    seen, per, items = set(), Counter(), []
     for i in range(len(clips)):
         if not clips.success[i] or clips.state_idx[i] < 0:
             continue
         task = int(clips.task[i])
         key = (task, int(clips.object_id[i]))
-        if key in seen or sum(k[0] == task for k in seen) >= per_task:
+        if key in seen or per[task] >= per_task:
             continue
-        seen[key] = True
+        seen.add(key)
+        per[task] += 1
         items.append(clips[i])
     return items
 

@@ -428,6 +428,35 @@ class BaselinesParams(SectionModel):
     """MLflow experiment of the training runs."""
 
 
+SOLVERS = ("ddim", "dpmpp")
+"""Plan samplers (`ise.models.diffusion`): DDIM (η = 0, the paper's) or DPM-Solver++ 2M (Lu et al. 2022),
+whose second-order multistep update stays close to many-step DDIM at a fraction of the steps."""
+SPACINGS = ("leading", "trailing")
+"""Timestep spacing (diffusers): `leading` (the paper's: 25 of 100 → 96, 92, …, 0) or `trailing`
+(starts at T − 1 whatever the count)."""
+
+
+def sampler_problem(solver: str, spacing: str, steps: int | None = None,
+                    num_timesteps: int | None = None) -> str | None:
+    """Why diffusers would sample wrongly with this sampler (None: it is fine). The checks that need
+    ``steps`` or ``num_timesteps`` are skipped without them (params do not know the model's)."""
+    if solver not in SOLVERS:
+        return f"unknown solver {solver!r}: one of {SOLVERS}"
+    if spacing not in SPACINGS:
+        return f"unknown timestep spacing {spacing!r}: one of {SPACINGS}"
+    if solver == "dpmpp" and spacing != "trailing":  # its `leading` grid skips the noisiest quarter (75, 72, …)
+        return "solver dpmpp needs timestep_spacing: trailing (diffusers' leading spacing skips the noisiest steps)"
+    if steps is None or num_timesteps is None:
+        return None
+    if solver == "dpmpp" and steps >= num_timesteps:  # its multistep update indexes past the end
+        return f"solver dpmpp needs fewer steps than the {num_timesteps} training timesteps, got {steps}"
+    if solver == "ddim" and spacing == "trailing" and num_timesteps % steps:
+        # diffusers' DDIM steps to t − T // steps: off the trailing grid unless steps divides T
+        return (f"solver ddim with trailing spacing needs a step count that divides the {num_timesteps} "
+                f"training timesteps, got {steps}")
+    return None
+
+
 VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS)
 Variant = Literal[VARIANTS]  # the method variants of SPEC §2 (Literal of a tuple = Literal of its items)
 
@@ -479,16 +508,15 @@ class EvaluateParams(SectionModel):
     sampling_steps: int | None = Field(6, ge=1)
     """Sampler steps per plan; null: the model's `train.sampling_steps` (25, the paper's DDIM count).
     The `conditioning` stage plans with the same sampler."""
-    solver: Literal["ddim", "dpmpp"] = "dpmpp"
-    """Sampler: DDIM (η = 0, the paper's) or DPM-Solver++ 2M (`ise.models.diffusion.SOLVERS`; needs
-    `timestep_spacing: trailing`)."""
+    solver: Literal[SOLVERS] = "dpmpp"
+    """Sampler: DDIM (η = 0, the paper's) or DPM-Solver++ 2M (`SOLVERS`; needs `timestep_spacing: trailing`)."""
     guidance_scale: float | None = Field(None, ge=0.0)
     """Classifier-free guidance over the embedding, v_null + (1 + s)(v − v_null); null: the model's
     (`train.guidance_scale`)."""
     guidance_steps: int | None = Field(None, ge=0)
     """Guide only the first (noisiest) k sampler steps, where a plan's coarse layout is decided; the
     rest use the conditioned prediction alone, a single-batch network call (null: every step)."""
-    timestep_spacing: Literal["leading", "trailing"] = "trailing"
+    timestep_spacing: Literal[SPACINGS] = "trailing"
     """Sampler timesteps: `leading` (the paper's: 96, 92, …, 0 at 25 steps) or `trailing` (from t = 99
     whatever the count; what few steps need; with ddim the count must divide the 100 timesteps)."""
     workers: int = Field(2, ge=1)
@@ -506,10 +534,10 @@ class EvaluateParams(SectionModel):
     """MLflow experiment of the evaluation runs."""
 
     @model_validator(mode="after")
-    def _solver_spacing(self):
-        if self.solver == "dpmpp" and self.timestep_spacing != "trailing":
-            raise ValueError("solver dpmpp needs timestep_spacing: trailing (diffusers' leading spacing "
-                             "skips the noisiest steps)")
+    def _sampler_ok(self):
+        problem = sampler_problem(self.solver, self.timestep_spacing)
+        if problem:
+            raise ValueError(problem)
         return self
 
     def sampler(self) -> dict:

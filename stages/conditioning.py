@@ -3,8 +3,8 @@
 Usage: python stages/conditioning.py --params params.yaml --models data/models --embeddings data/embeddings \
            --train-metrics reports/train/metrics.json --out reports/conditioning
 
-Per task, `conditioning.n_objects` fresh layouts, each planned (with `evaluate`'s sampler) with the null, the object's own and a
-same-θ training object's embedding (`ise/eval/conditioning.py`), decoded and executed. Writes
+Per task, `conditioning.n_objects` fresh layouts, each planned (with `evaluate`'s sampler) with the
+null, the object's own and a same-θ training object's embedding (`ise/eval/conditioning.py`), decoded and executed. Writes
 `<out>/summary.json` (per task and condition: success and guess error with s.e., paired differences
 to null; beside them train's per-task val/loss gaps) and `<out>/records.jsonl` (one line per object),
 and logs both to an MLflow run.
@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> None:
         err = "guess_abs_error" if s["continuous"] else "guess_wrong"
         log.info("%s: success null %s / own %s / cross %s; %s null %s / own %s / cross %s", task,
                  *(_fmt(s[c]["success"]) for c in CONDITIONS), err, *(_fmt(s[c][err]) for c in CONDITIONS))
-    with start_run(p.mlflow_experiment, run_name="conditioning", params={"conditioning": p.model_dump(), "sampler": sampler}):
+    with start_run(p.mlflow_experiment, run_name="conditioning",
+                   params={"conditioning": p.model_dump(), "sampler": sampler}):
         log_metrics_flat({t: {c: {k: v for k, v in s[c].items() if isinstance(v, (int, float))} for c in CONDITIONS}
                           for t, s in summary.items()})
         import mlflow

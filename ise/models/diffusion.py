@@ -23,15 +23,9 @@ from collections.abc import Callable
 import torch
 from torch import nn
 
+from ise.params import sampler_problem
+
 ModelFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (x_t, t) -> v
-
-
-SOLVERS = ("ddim", "dpmpp")
-"""Samplers of :meth:`VideoDiffusion.sample`: DDIM (η = 0, the paper's) or DPM-Solver++ (2M, Lu et al.
-2022), whose second-order multistep update keeps plans close to many-step DDIM at a third of the steps."""
-SPACINGS = ("leading", "trailing")
-"""Timestep spacing (diffusers): `leading` (the paper's: 25 of 100 → 96, 92, …, 0; with few steps the
-first step is below t = T − 1) or `trailing` (starts at T − 1 whatever the count)."""
 
 
 def make_scheduler(num_timesteps: int = 100, solver: str = "ddim", spacing: str = "leading"):
@@ -44,12 +38,9 @@ def make_scheduler(num_timesteps: int = 100, solver: str = "ddim", spacing: str 
     if solver == "dpmpp":
         from diffusers import DPMSolverMultistepScheduler
 
-        if spacing != "trailing":  # diffusers' `leading` skips the noisiest quarter (25 steps: 75, 72, …)
-            raise ValueError(f"solver dpmpp needs timestep spacing 'trailing', got {spacing!r}")
-
         return DPMSolverMultistepScheduler(**common, algorithm_type="dpmsolver++", solver_order=2,
                                            lower_order_final=True, final_sigmas_type="zero")
-    raise ValueError(f"unknown solver {solver!r}: one of {SOLVERS}")
+    raise ValueError(sampler_problem(solver, spacing))
 
 
 class VideoDiffusion(nn.Module):
@@ -108,15 +99,11 @@ class VideoDiffusion(nn.Module):
         batch, cheaper on a CPU) when given, else from ``null_fn``. ``guidance_steps`` = k guides only
         the first (noisiest) k steps, where a plan's coarse layout is decided (None: every step).
         """
-        sched = make_scheduler(self.num_timesteps, solver, spacing)
         steps = steps or self.sampling_steps
-        if solver == "dpmpp" and steps >= self.num_timesteps:  # its multistep update indexes past the end
-            raise ValueError(f"solver dpmpp needs fewer steps than the {self.num_timesteps} training timesteps, "
-                             f"got {steps}")
-        if solver == "ddim" and spacing == "trailing" and self.num_timesteps % steps:
-            # diffusers' DDIM steps to t − T // steps, off the trailing grid unless steps divides T
-            raise ValueError(f"solver ddim with trailing spacing needs a step count that divides the "
-                             f"{self.num_timesteps} training timesteps, got {steps}")
+        problem = sampler_problem(solver, spacing, steps, self.num_timesteps)
+        if problem:
+            raise ValueError(problem)
+        sched = make_scheduler(self.num_timesteps, solver, spacing)
         sched.set_timesteps(steps)
         step_kw = {"eta": 0.0} if solver == "ddim" else {}
         x = torch.randn(shape, generator=generator, device=device)

@@ -3,7 +3,8 @@
 :func:`load_planner` reads ``data/models/video/last.ckpt`` (EMA weights) and
 ``data/models/upsampler/last.ckpt``. :meth:`Planner.plan` turns the real first frame and n state
 vectors (or the null embedding) into n 8-frame plans: DDIM (or the sampler it is given) at the
-diffusion resolution, then super-resolution to the frame size. Sampling runs under bf16 autocast on AMX CPUs (as training did).
+diffusion resolution, then super-resolution to the frame size. Sampling runs under bf16 autocast on
+AMX CPUs (as training did).
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ def autocast(enabled: bool):
 def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None):
     """The Planner of a `train` stage output directory; clear errors when it is missing.
 
-    ``sampler``: keywords of the module's ``sample`` (``steps``, ``solver``, ``spacing``; see
-    ``EvaluateParams.sampler``); None samples as the model was trained to (DDIM, its step count)."""
+    ``sampler``: keywords of the module's ``sample`` (``EvaluateParams.sampler``: steps, solver,
+    spacing, guidance scale and steps); None samples with the model's own DDIM settings."""
     models_dir = Path(models_dir)
     ckpt = models_dir / "video" / "last.ckpt"
     if not ckpt.exists():
