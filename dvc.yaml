@@ -108,12 +108,13 @@ stages:
       - reports/train/metrics.json:
           cache: false
   conditioning:
-    cmd: python stages/conditioning.py --params params.yaml --models data/models --embeddings data/embeddings --train-metrics reports/train/metrics.json --out reports/conditioning
+    cmd: python stages/conditioning.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --train-metrics reports/train/metrics.json --out reports/conditioning
     deps:
       - ise/distances.py
       - stages/conditioning.py
       - data/models
       - data/embeddings
+      - data/raw
       - reports/train/metrics.json
       - ise/__init__.py
       - ise/eval/__init__.py
@@ -136,6 +137,7 @@ stages:
       - evaluate.timestep_spacing
       - evaluate.guidance_scale
       - evaluate.guidance_steps
+      - evaluate.layout_distance
     outs:
       - reports/conditioning/records.jsonl:
           cache: false

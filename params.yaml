@@ -147,6 +147,7 @@ evaluate:
   tau: 0.1              # retrieval temperature: p_i ~ exp(-d_i / tau)
   retrieval_query: latest  # latest failed interaction | all of B_I
   match_layout: true    # retrieved object -> the same-θ training object on the layout nearest to the scene
+  layout_distance: object  # nearest layout by: object (the task object's first-frame mask) | frame (whole first frame, encoder distance)
   refine_steps: 20      # ours_refine: Adam steps on the embedding per replan (reference: 40-100)
   refine_lr: 1.0e-3
   refine_batch: 1       # noise/timestep draws per refinement step

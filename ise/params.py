@@ -494,6 +494,11 @@ class EvaluateParams(SectionModel):
     match_layout: bool = True
     """Retrieval on crossed data: replace each retrieved object by the training object with its θ on
     the training layout whose first frame is nearest to the current scene (`Retriever.nearest_layout`)."""
+    layout_distance: Literal["frame", "object"] = "object"
+    """How `match_layout` (and the `conditioning` stage's cross embedding) measures "nearest": the
+    whole first frame by the encoder's distance (`frame`, where the arm's start pose dominates), or
+    the task object's first-frame mask (`object`: blurred-mask L2, masks rendered from each training
+    scene)."""
     refine_steps: int = Field(20, ge=0)
     """Adam steps on the embedding per replan (`ours_refine`; the reference used 40-100; on 2 CPU cores
     40 steps × 4 draws cost ~25 s per replan, so the default is 20 × 1)."""

@@ -8,6 +8,7 @@ draws (module initialisation, upsampler initialisation) and hence the trained we
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import time
@@ -68,25 +69,43 @@ def _devices(text: str):
     return [int(x) for x in text.split(",")] if "," in text else int(text)
 
 
-def _set_aside_if_incompatible(p: TrainParams, video_dir: Path) -> None:
-    """Keep `video_dir` for resuming only if its model params match ``p``; else move it aside (not delete)."""
-    saved = video_dir / "params.json"
+def data_fingerprint(raw: Path, emb_dir: Path, tasks: list[str]) -> dict[str, str]:
+    """md5 of what a model is trained on: the episode index and each task's embeddings file."""
+    files = {"index": Path(raw) / "index.parquet", **{f"embeddings/{t}": Path(emb_dir) / f"{t}.npz" for t in tasks}}
+    out = {}
+    for name, f in files.items():
+        h = hashlib.md5()
+        with open(f, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 22), b""):
+                h.update(block)
+        out[name] = h.hexdigest()
+    return out
+
+
+def _set_aside_if_incompatible(p: TrainParams, video_dir: Path, data: dict[str, str]) -> None:
+    """Keep `video_dir` for resuming only if its model params match ``p`` and it was trained on the same
+    ``data`` (:func:`data_fingerprint`); else move it aside (not delete) and train afresh."""
+    saved, saved_data = video_dir / "params.json", video_dir / "data.json"
     now = {k: v for k, v in json.loads(json.dumps(p.model_dump())).items() if k not in RESUMABLE}
     if video_dir.exists() and (video_dir / "last.ckpt").exists():
         old = json.loads(saved.read_text()) if saved.exists() else None
         old = ({**ADDED_LATER, **{k: v for k, v in old.items() if k not in RESUMABLE}} if old is not None
                else None)
-        if old != now:
+        old_data = json.loads(saved_data.read_text()) if saved_data.exists() else None
+        changed = sorted(k for k in now if old is None or old.get(k) != now[k])
+        if old_data != data:  # a model written before data.json existed cannot show its data: set aside too
+            changed.append("training data (data/raw index or embeddings)")
+        if changed:
             n = 1
             while video_dir.with_name(f"{video_dir.name}.prev-{n}").exists():
                 n += 1
             dest = video_dir.with_name(f"{video_dir.name}.prev-{n}")
-            changed = sorted(k for k in now if old is None or old.get(k) != now[k])
-            log.warning("model params changed since %s was written (%s): moved it to %s and training from "
-                        "scratch in a new MLflow run", video_dir / "last.ckpt", ", ".join(changed), dest)
+            log.warning("%s changed since %s was written: moved it to %s and training from scratch in a new "
+                        "MLflow run", ", ".join(changed), video_dir / "last.ckpt", dest)
             video_dir.rename(dest)
     video_dir.mkdir(parents=True, exist_ok=True)
     saved.write_text(json.dumps(p.model_dump(), indent=1, sort_keys=True) + "\n")
+    saved_data.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
 def video_module(p: TrainParams, state_dim: int, emb_dir: Path) -> VideoDiffusionModule:
@@ -178,12 +197,14 @@ def upsampler_precision(precision: str, accelerator: str) -> str:
     return precision
 
 
-def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precision: str
-                  ) -> tuple[UpsamplerModule, float | None]:
-    """The 32² → 128² upsampler on training clips, or the one in ``sr_dir`` if trained with these params."""
+def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precision: str,
+                  data: dict[str, str] | None = None) -> tuple[UpsamplerModule, float | None]:
+    """The 32² → 128² upsampler on training clips, or the one in ``sr_dir`` if trained with these params
+    on the same ``data`` (:func:`data_fingerprint`)."""
     sr = UpsamplerModule(p.sr_base_channels)
     setting = {k: getattr(p, k) for k in ("sr_steps", "sr_batch_size", "sr_base_channels", "seed", "resolution",
                                           "tasks", "encoder")}
+    setting["data"] = data
     sr_file = sr_dir / "params.json"
     if p.sr_steps > 0 and (sr_dir / "last.ckpt").exists() and sr_file.exists() \
             and json.loads(sr_file.read_text()).get("setting") == json.loads(json.dumps(setting)):
@@ -219,7 +240,8 @@ def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
     torch.set_flush_denormal(True)
     video_dir, sr_dir = out / "video", out / "upsampler"
     precision = resolve_precision(p.precision, p.accelerator)
-    _set_aside_if_incompatible(p, video_dir)
+    data = data_fingerprint(raw, emb_dir, p.tasks)
+    _set_aside_if_incompatible(p, video_dir, data)
     dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
                          p.balance_tasks, p.success_share, p.p_cross, p.cross_nearest)
     dm.setup()
@@ -229,7 +251,7 @@ def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
              len(dm.train_set), len(dm.val_set))
     logger = mlflow_logger(p, video_dir / "mlflow_run_id", n_params, precision)
     fit = fit_video(p, module, dm, logger, video_dir, precision)
-    sr, sr_loss = fit_upsampler(p, raw, emb_dir, sr_dir, precision)
+    sr, sr_loss = fit_upsampler(p, raw, emb_dir, sr_dir, precision, data)
 
     # the core premise on held-out objects
     heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True,

@@ -31,6 +31,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--models", default="data/models")
     parser.add_argument("--embeddings", default="data/embeddings")
+    parser.add_argument("--raw", default="data/raw")
     parser.add_argument("--train-metrics", default="reports/train/metrics.json")
     parser.add_argument("--out", default="reports/conditioning")
     args = parser.parse_args(argv)
@@ -39,12 +40,13 @@ def main(argv: list[str] | None = None) -> None:
     p = load_section(args.params, "conditioning")
     action = load_section(args.params, "action")
     weights = load_section(args.params, "encode").weights
-    sampler = load_section(args.params, "evaluate").sampler()  # plan as `evaluate` plans
-    log.info("params: %s; sampler %s", p.model_dump(), sampler)
-    paths = {"models": args.models, "embeddings": args.embeddings, "weights": weights}
+    ev = load_section(args.params, "evaluate")
+    sampler = ev.sampler()  # plan and match layouts as `evaluate` does
+    log.info("params: %s; sampler %s; layout distance %s", p.model_dump(), sampler, ev.layout_distance)
+    paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights}
     t0 = time.perf_counter()
     result = measure(list(p.tasks), paths, action, p.n_objects, p.seed_start, p.workers, p.upsample,
-                     p.guidance_scale, p.cross, sampler=sampler)
+                     p.guidance_scale, p.cross, sampler=sampler, layout_distance=ev.layout_distance)
     seconds = round(time.perf_counter() - t0, 1)
     metrics_file = Path(args.train_metrics)
     val = json.loads(metrics_file.read_text()).get("val_per_task", {}) if metrics_file.exists() else {}
@@ -52,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"tasks": summary, "seconds": seconds, "params": p.model_dump(),
-                                                  "sampler": sampler},
+                                                  "sampler": sampler, "layout_distance": ev.layout_distance},
                                                  indent=1, sort_keys=True, default=str) + "\n")
     with (out / "records.jsonl").open("w") as f:
         for task, r in result.items():

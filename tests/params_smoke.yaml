@@ -146,6 +146,7 @@ evaluate:
   tau: 0.1
   retrieval_query: latest
   match_layout: true
+  layout_distance: object
   refine_steps: 2
   refine_lr: 1.0e-3
   refine_batch: 1

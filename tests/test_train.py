@@ -1,5 +1,6 @@
 """The train stage's orchestration (ise/train.py) on a real MLflow store: resuming a run whose params
-changed keeps the run and says so; the video module is built from the train params by name."""
+changed keeps the run and says so; a model trained with other model params or on other data is set
+aside, not resumed; the video module is built from the train params by name."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from mlflow.tracking import MlflowClient
 from ise.constants import MLFLOW_URI_ENV, TASKS
 from ise.models.presets import resolve_train_params
 from ise.params import load_section
-from ise.train import mlflow_logger, upsampler_precision, video_module
+from ise.train import _set_aside_if_incompatible, data_fingerprint, mlflow_logger, upsampler_precision, video_module
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,3 +55,38 @@ def test_the_module_takes_the_params_by_name():
 def test_the_upsampler_trains_in_fp32_where_cpu_bf16_would_abort():
     assert upsampler_precision("bf16-mixed", "cpu") == "32-true"
     assert upsampler_precision("32-true", "cpu") == "32-true"
+
+
+def test_a_model_trained_on_other_data_or_params_is_set_aside_not_resumed(tmp_path, caplog):
+    raw, emb = tmp_path / "raw", tmp_path / "emb"
+    raw.mkdir(), emb.mkdir()
+    (raw / "index.parquet").write_bytes(b"index v1")
+    (emb / "push_bar.npz").write_bytes(b"embeddings v1")
+    data = data_fingerprint(raw, emb, ["push_bar"])
+    assert set(data) == {"index", "embeddings/push_bar"}
+    p, video = _params(), tmp_path / "models" / "video"
+
+    def written(step: str) -> None:
+        (video / "last.ckpt").write_text(step)
+
+    _set_aside_if_incompatible(p, video, data)  # first run: nothing to set aside
+    written("1500")
+    _set_aside_if_incompatible(p.model_copy(update={"max_steps": p.max_steps + 5}), video, data)
+    assert (video / "last.ckpt").read_text() == "1500"  # same model and data: resumed (schedule may change)
+
+    (raw / "index.parquet").write_bytes(b"index v2")  # e.g. collect re-ran with more layouts
+    new = data_fingerprint(raw, emb, ["push_bar"])
+    assert new["index"] != data["index"] and new["embeddings/push_bar"] == data["embeddings/push_bar"]
+    with caplog.at_level(logging.WARNING, logger="ise.train"):
+        _set_aside_if_incompatible(p, video, new)
+    assert "training data" in caplog.text
+    assert not (video / "last.ckpt").exists() and (video.parent / "video.prev-1" / "last.ckpt").read_text() == "1500"
+
+    written("300")
+    _set_aside_if_incompatible(p.model_copy(update={"p_cross": 0.25}), video, new)  # another model
+    assert (video.parent / "video.prev-2" / "last.ckpt").read_text() == "300"
+
+    written("600")
+    (video / "data.json").unlink()  # written before the data was recorded: cannot be shown to match
+    _set_aside_if_incompatible(p.model_copy(update={"p_cross": 0.25}), video, new)
+    assert (video.parent / "video.prev-3" / "last.ckpt").read_text() == "600"

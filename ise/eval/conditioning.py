@@ -34,11 +34,12 @@ from tqdm.auto import tqdm
 from ise.constants import CONDITIONS, TASKS
 from ise.data.datamodule import model_states
 from ise.data.embeddings import load_embeddings
+from ise.data.index import read_index
 from ise.encoders import make_encoder, subsample_indices
 from ise.envs import make_env, oracle_guess
 from ise.envs.spec import get_spec
 from ise.planning.planner import load_planner
-from ise.planning.retrieval import Retriever
+from ise.planning.retrieval import Retriever, layout_mask_signatures
 from ise.planning.step import act, execute, observe
 
 log = logging.getLogger(__name__)
@@ -47,7 +48,7 @@ _WORKER: dict = {}
 
 
 def _init_worker(paths: dict, action_params, upsample: bool, guidance_scale: float | None = None,
-                 cross: str = "nearest", sampler: dict | None = None) -> None:
+                 cross: str = "nearest", sampler: dict | None = None, layout_distance: str = "frame") -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import cv2
     import torch
@@ -56,7 +57,7 @@ def _init_worker(paths: dict, action_params, upsample: bool, guidance_scale: flo
     torch.set_flush_denormal(True)
     cv2.setNumThreads(1)
     _WORKER.update(paths=paths, action=action_params, upsample=upsample, guidance=guidance_scale, cross=cross,
-                   sampler=sampler, ctx={})
+                   sampler=sampler, layout_distance=layout_distance, ctx={})
 
 
 def _context(task: str) -> dict:
@@ -72,8 +73,11 @@ def _context(task: str) -> dict:
         emb = load_embeddings(Path(w["paths"]["embeddings"]) / encoder_name / f"{task}.npz")
         states = model_states(emb, planner.state_kind)
         encoder = make_encoder(encoder_name, weights=w["paths"].get("weights"))
-        w["ctx"][task] = {"planner": planner, "emb": emb, "states": states, "env": make_env(task),
-                          "retriever": Retriever(emb, encoder, states)}
+        env, retriever = make_env(task), Retriever(emb, encoder, states)
+        if w["cross"] == "nearest" and w["layout_distance"] == "object":
+            index = read_index(Path(w["paths"]["raw"]) / "index.parquet")
+            retriever.set_layout_masks(layout_mask_signatures(env, index[index["task"] == task], emb["object_ids"]))
+        w["ctx"][task] = {"planner": planner, "emb": emb, "states": states, "env": env, "retriever": retriever}
     return w["ctx"][task]
 
 
@@ -96,7 +100,8 @@ def _probe(job: tuple) -> dict:
     scene = observe(env, seed, hidden)
     own = execute(env, scene, correct, frames="all")  # 16 frames, encoded as `encode` encodes collected videos
     if _WORKER["cross"] == "nearest":
-        cross_row = c["retriever"].nearest_layout([cross_row], scene.rgb)[0]
+        mask = scene.mask if _WORKER["layout_distance"] == "object" else None
+        cross_row = c["retriever"].nearest_layout([cross_row], scene.rgb, mask)[0]
     states = {"null": None, "cross": c["states"][cross_row][None]}
     if own.success:
         states["own"] = own_state(c["retriever"], own.frames, planner.state_kind)
@@ -166,10 +171,13 @@ def summarise_task(records: list[dict], continuous: bool) -> dict:
 
 def measure(tasks: list[str], paths: dict, action_params, n_objects: int, seed_start: int, workers: int = 2,
             upsample: bool = True, guidance_scale: float | None = None,
-            cross: str = "nearest", progress: bool = True, sampler: dict | None = None) -> dict:
+            cross: str = "nearest", progress: bool = True, sampler: dict | None = None,
+            layout_distance: str = "frame") -> dict:
     """Probe ``n_objects`` fresh layouts per task (in ``workers`` processes); per-task summaries and records.
 
-    ``sampler``: the planner's sampler keywords (``EvaluateParams.sampler``; None: the model's DDIM)."""
+    ``sampler``: the planner's sampler keywords (``EvaluateParams.sampler``; None: the model's DDIM);
+    ``layout_distance``: how ``cross="nearest"`` finds the nearest training layout (``frame`` | ``object``,
+    as ``evaluate.layout_distance``; ``object`` reads ``paths["raw"]``'s index for the training scenes)."""
     planner = load_planner(Path(paths["models"]), upsample=False)
     encoder_name = (planner.module.hparams.get("data") or {}).get("encoder", "pixels")
     jobs = []
@@ -179,7 +187,7 @@ def measure(tasks: list[str], paths: dict, action_params, n_objects: int, seed_s
     records: dict[str, list] = {t: [] for t in tasks}
     bar = tqdm(total=len(jobs), desc="conditioning", unit="object", disable=not progress)
     if workers <= 1:
-        _init_worker(paths, action_params, upsample, guidance_scale, cross, sampler)
+        _init_worker(paths, action_params, upsample, guidance_scale, cross, sampler, layout_distance)
         results = map(_probe, jobs)
         for r in results:
             records[r["task"]].append(r)
@@ -187,7 +195,7 @@ def measure(tasks: list[str], paths: dict, action_params, n_objects: int, seed_s
     else:
         with mp.get_context("spawn").Pool(workers, initializer=_init_worker,
                                           initargs=(paths, action_params, upsample, guidance_scale, cross,
-                                                    sampler)) as pool:
+                                                    sampler, layout_distance)) as pool:
             for r in pool.imap_unordered(_probe, jobs):
                 records[r["task"]].append(r)
                 bar.update()

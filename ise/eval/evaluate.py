@@ -41,7 +41,7 @@ from ise.eval.paper import EXECUTE_SECONDS  # the cost of a failed execution in 
 from ise.planning.planner import load_planner
 from ise.planning.rejection import DinoKernel, pixel_l2
 from ise.planning.replanner import TaskContext, run_trials, variant
-from ise.planning.retrieval import Retriever
+from ise.planning.retrieval import Retriever, layout_mask_signatures
 from ise.tracking import ensure_experiment, flatten, tracking_uri
 
 log = logging.getLogger(__name__)
@@ -88,13 +88,15 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
     states = model_states(emb, planner.state_kind)
     encoder = make_encoder(encoder_name, weights=paths.get("weights"))
     retriever = Retriever(emb, encoder, states)
+    env = make_env(task)
+    if p.match_layout and p.layout_distance == "object":
+        retriever.set_layout_masks(layout_mask_signatures(env, rows, emb["object_ids"]))
     canon = rows[rows["key"].isin(set(emb["canonical_key"].astype(str)))]
     frames = load_frames(canon, Path(paths["raw"]))
     canonical_videos = np.stack([
         to_model(resize_video(frames[k][subsample_indices(len(frames[k]), 8)], planner.resolution)).numpy()
         for k in emb["canonical_key"].astype(str)])
     kernel = pixel_l2 if p.reject_kernel == "l2" else DinoKernel(make_encoder("dinov2", weights=paths.get("weights")))
-    env = make_env(task)
     return TaskContext(task, env, planner, retriever, states, canonical_videos, action_params, kernel,
                        calibration=load_calibration())
 

@@ -497,6 +497,9 @@ def plot_success_within_k(s: dict, path: Path) -> None:
     plt.close(fig)
 
 
+_LAYOUT_DISTANCE = {"object": "the object's first-frame mask", "frame": "the whole first frame"}
+
+
 def conditioning_markdown(cond: dict) -> str:
     """``reports/tables/conditioning.md``: the conditioning stage's summary (``reports/conditioning/
     summary.json``: its ``params``, ``sampler`` and ``tasks``) as a caption and a table."""
@@ -508,7 +511,9 @@ def conditioning_markdown(cond: dict) -> str:
             f"the same noise for each embedding (sampler: {sampler}, as `evaluate` plans), decoded and executed; "
             "mean ± standard error over objects. "
             "null: the null embedding (AVDC's first attempt); own: the object's own canonical embedding; "
-            f"cross: a training object's with the same θ ({p['cross']} layout). val/loss gap: (null − embedding) "
+            f"cross: a training object's with the same θ ({p['cross']} layout"
+            f"{' by ' + _LAYOUT_DISTANCE[cond['layout_distance']] if p['cross'] == 'nearest' and cond.get('layout_distance') else ''}"
+            "). val/loss gap: (null − embedding) "
             "/ null on the val clips.\n\n" + conditioning_table(cond["tasks"]))
 
 

@@ -16,10 +16,41 @@ so its retrieval was close to uniform (REFERENCE A§6). τ here divides, as the 
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
+from ise.data.index import row_value
 from ise.distances import Distance, distances, retrieval_probs  # noqa: F401  (re-exported: the module's formula)
 from ise.encoders import subsample_indices
+
+
+#: object-mask signature: masks area-downsampled to this side, then blurred with this σ (px of it), so
+#: the L2 distance of two signatures falls off smoothly with the objects' offset and rotation
+MASK_SIZE, MASK_SIGMA = 32, 3.0
+
+
+def mask_signature(mask: np.ndarray) -> np.ndarray:
+    """(H, W) bool object mask → the flat float vector whose L2 distances compare two layouts' objects."""
+    m = cv2.resize(np.asarray(mask, np.float32), (MASK_SIZE, MASK_SIZE), interpolation=cv2.INTER_AREA)
+    return cv2.GaussianBlur(m, (0, 0), MASK_SIGMA).ravel()
+
+
+def layout_mask_signatures(env, rows, object_ids) -> np.ndarray:
+    """(objects, MASK_SIZE²): the signature of each object's first-frame task-object mask, rendered in
+    its own scene (seed, θ from the task's index ``rows``, a DataFrame) by ``env``, in ``object_ids``
+    order (the embeddings' rows). θ does not change a first frame (it is only needed to reset), so
+    each layout (seed) is rendered once."""
+    first = rows.drop_duplicates("object_id").set_index("object_id")
+    by_seed: dict[int, np.ndarray] = {}
+    out = []
+    for o in np.asarray(object_ids).astype(int):
+        r = first.loc[o]
+        seed = int(r["seed"])
+        if seed not in by_seed:
+            env.reset(seed=seed, options={"hidden": row_value(r, "hidden")})
+            by_seed[seed] = mask_signature(env.render_segmentation("object"))
+        out.append(by_seed[seed])
+    return np.stack(out)
 
 
 def sample_entries(probs: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -55,6 +86,14 @@ class Retriever:
         self.object_train = np.asarray(emb["object_split"]) == "train"
         canonical = np.asarray(emb["canonical"])
         self.object_first = canonical[:, : canonical.shape[1] // n_frames]
+        self.object_masks: np.ndarray | None = None  # per object: mask signature (set_layout_masks)
+
+    def set_layout_masks(self, signatures: np.ndarray) -> None:
+        """The object-mask signatures (rows aligned with the objects, :func:`layout_mask_signatures`)
+        that :meth:`nearest_layout` compares when it is given the scene's mask."""
+        if len(signatures) != len(self.object_hidden):
+            raise ValueError(f"{len(signatures)} mask signatures for {len(self.object_hidden)} objects")
+        self.object_masks = np.asarray(signatures, np.float32)
 
     def features(self, videos: np.ndarray) -> np.ndarray:
         """uint8 (Q, T, H, W, 3) interaction videos → (Q, k) PCA features, as the database's."""
@@ -70,17 +109,25 @@ class Retriever:
         p = np.exp(logits - logits.max())
         return (p / p.sum())[0]
 
-    def nearest_layout(self, rows: list[int], first_frame: np.ndarray) -> list[int]:
+    def nearest_layout(self, rows: list[int], first_frame: np.ndarray, mask: np.ndarray | None = None) -> list[int]:
         """For each object row, the training object with the same θ on the layout whose first frame is
-        nearest to ``first_frame`` (uint8 (H, W, 3), the current scene), by the encoder's distance.
+        nearest to ``first_frame`` (uint8 (H, W, 3), the current scene), by the encoder's distance;
+        with the scene's object ``mask`` (H, W), on the layout whose *object* lies nearest (L2 of mask
+        signatures, :meth:`set_layout_masks`): the arm's start pose, which dominates the whole-frame
+        distance, is then left out.
 
         An extension of the paper's retrieval for crossed data, where every training layout holds every
         θ: the retrieved object stands for its θ, and the same θ is shown in the training scene that
         looks most like this one (what a plan conditioned on it has to transfer is then smallest). It
         reads the *training* objects' θ labels only; the current scene's θ is never used.
         """
-        f0 = self.encoder.encode(first_frame[None, None])[0]
-        d = distances(f0[None], self.object_first, self.distance)[0]
+        if mask is not None:
+            if self.object_masks is None:
+                raise ValueError("nearest_layout by object mask needs set_layout_masks first")
+            d = np.linalg.norm(self.object_masks - mask_signature(mask)[None], axis=1)
+        else:
+            f0 = self.encoder.encode(first_frame[None, None])[0]
+            d = distances(f0[None], self.object_first, self.distance)[0]
         out = []
         for r in rows:
             same = np.nonzero(self.object_train & (self.object_hidden == self.object_hidden[r]))[0]
@@ -88,17 +135,17 @@ class Retriever:
         return out
 
     def sample(self, videos: np.ndarray, n: int, tau: float, rng: np.random.Generator,
-               first_frame: np.ndarray | None = None) -> dict:
+               first_frame: np.ndarray | None = None, mask: np.ndarray | None = None) -> dict:
         """n sampled entries → their objects' state vectors (n, D), and for logging the entries' θ.
 
         With ``first_frame`` (the current scene), each sampled object is replaced by the same-θ training
-        object of the nearest layout (:meth:`nearest_layout`).
+        object of the nearest layout (:meth:`nearest_layout`; by object mask with ``mask``).
         """
         p = self.probs(videos, tau)
         entries = sample_entries(p[None], n, rng)[0]
         rows = [self.object_row[int(self.entry_object[i])] for i in entries]
         if first_frame is not None:
-            rows = self.nearest_layout(rows, first_frame)
+            rows = self.nearest_layout(rows, first_frame, mask)
         best = int(np.argmax(p))
         return {"states": self.states[rows], "entries": entries, "hidden": self.entry_hidden[entries],
                 "best_object_row": self.object_row[int(self.entry_object[best])]}

@@ -81,3 +81,7 @@ def test_the_conditioning_table_shows_each_condition_beside_null():
     doc = conditioning_markdown({"params": {"n_objects": 2, "seed_start": 300_000, "cross": "nearest"}, "tasks": s,
                                  "sampler": {"solver": "dpmpp", "steps": 6, "spacing": "trailing"}})
     assert "(sampler: dpmpp, 6 trailing steps, as `evaluate` plans)" in doc
+    assert "(nearest layout)" in doc  # a summary written before layout_distance was recorded
+    doc = conditioning_markdown({"params": {"n_objects": 2, "seed_start": 300_000, "cross": "nearest"}, "tasks": s,
+                                 "layout_distance": "object"})
+    assert "(nearest layout by the object's first-frame mask)" in doc

@@ -140,8 +140,8 @@ class _RecordingRetriever:
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def sample(self, videos, n, tau, rng, first_frame=None):
-        got = self.inner.sample(videos, n, tau, rng, first_frame)
+    def sample(self, videos, n, tau, rng, first_frame=None, mask=None):
+        got = self.inner.sample(videos, n, tau, rng, first_frame, mask)
         self.samples.append(got)
         return got
 

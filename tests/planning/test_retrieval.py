@@ -83,3 +83,56 @@ def test_nearest_layout_keeps_the_theta_and_moves_to_the_most_similar_training_s
     assert r.nearest_layout([4], np.full((16, 16, 3), 45, np.uint8)) == [0]
     got = r.sample(np.stack([scenes[0]]), 5, 0.1, np.random.default_rng(1), first_frame=scene)
     assert set(got["states"][:, 0].astype(int)) <= {4, 5}
+
+
+def test_nearest_layout_by_object_mask_follows_the_object_not_the_frame():
+    from ise.encoders import make_encoder
+    from ise.planning.retrieval import Retriever, mask_signature
+
+    rng = np.random.default_rng(0)
+    enc = make_encoder("pixels")
+    # two training layouts × two θ: their frames alike, their objects (8 px squares) far apart
+    frame = np.full((8, 16, 16, 3), 100, np.uint8)
+    masks = [np.zeros((128, 128), bool) for _ in range(2)]
+    masks[0][10:18, 10:18] = True
+    masks[1][100:108, 90:98] = True
+    objs = [(lay, th) for lay in range(2) for th in ("lift", "slide")]
+    canonical = np.stack([enc.encode(frame[None])[0] + 0.01 * lay for lay, _ in objs]).astype(np.float32)
+    emb = {"split": np.array(["train"] * 4), "pca": rng.standard_normal((4, 4)), "object_id": np.arange(4),
+           "object_ids": np.arange(4), "hidden": np.array([t for _, t in objs]),
+           "object_hidden": np.array([t for _, t in objs]), "object_split": np.array(["train"] * 4),
+           "canonical": canonical, "pca_mean": np.zeros(canonical.shape[1], np.float32),
+           "pca_components": rng.standard_normal((4, canonical.shape[1])).astype(np.float32),
+           "distance": np.array("l2")}
+    r = Retriever(emb, enc, states=np.arange(4)[:, None].astype(np.float32))
+    scene_mask = np.zeros((128, 128), bool)
+    scene_mask[98:106, 92:100] = True  # a few px off layout 1's object
+    with pytest.raises(ValueError, match="set_layout_masks"):
+        r.nearest_layout([0], frame[0], scene_mask)
+    with pytest.raises(ValueError, match="3 mask signatures for 4 objects"):
+        r.set_layout_masks(np.zeros((3, 4)))
+    r.set_layout_masks(np.stack([mask_signature(masks[lay]) for lay, _ in objs]))
+    assert r.nearest_layout([0, 1], frame[0], scene_mask) == [2, 3]  # θ kept, layout 1's object is nearest
+    assert r.nearest_layout([0, 1], frame[0]) == [0, 1]  # by frame: layout 0 (its frame feature is nearer)
+    # the signature's L2 grows with the offset, so a near miss beats a far one
+    sig = mask_signature(scene_mask)
+    near, far = (np.linalg.norm(sig - mask_signature(np.roll(scene_mask, k, axis=1))) for k in (2, 8))
+    assert 0 < near < far
+
+
+def test_layout_mask_signatures_render_each_training_scene_in_a_real_env():
+    import pandas as pd
+
+    from ise.envs import make_env
+    from ise.planning.retrieval import layout_mask_signatures, mask_signature
+    from ise.planning.step import observe
+
+    env = make_env("turn_faucet", image_size=64)
+    rows = pd.DataFrame({"object_id": [0, 0, 1, 2], "seed": [40000, 40000, 40001, 40002],
+                         "hidden": ["open", "open", "close", "open"], "hidden_value": [np.nan] * 4})
+    sig = layout_mask_signatures(env, rows, np.array([2, 0, 1]))
+    assert sig.shape == (3, 32 * 32) and (sig.sum(axis=1) > 0).all()
+    scene = observe(env, 40001, "open")  # layout of object 1 with the other θ: the same first-frame mask
+    d = np.linalg.norm(sig - mask_signature(scene.mask)[None], axis=1)
+    assert d.argmin() == 2 and d[2] < 1e-6
+    env.close()

@@ -70,7 +70,7 @@ def test_collect_then_encode(tmp_path):
     # the conditioning measurement on the tiny model: fresh layouts, three embeddings, executed
     cond = tmp_path / "conditioning"
     _run(["stages/conditioning.py", "--params", "tests/params_smoke.yaml", "--models", str(models), "--embeddings",
-          str(emb), "--train-metrics", str(metrics), "--out", str(cond)], tmp_path)
+          str(emb), "--raw", str(raw), "--train-metrics", str(metrics), "--out", str(cond)], tmp_path)
     summary = json.loads((cond / "summary.json").read_text())["tasks"]
     assert set(summary) == {"open_box", "push_bar"}
     for task, s in summary.items():
@@ -78,6 +78,8 @@ def test_collect_then_encode(tmp_path):
         assert 0 <= s["cross"]["success"] <= 1 and s["val"] is not None and "gap_cross" in s["val"]
     records = [json.loads(line) for line in (cond / "records.jsonl").read_text().splitlines()]
     assert len(records) == 4 and all(r["seed"] >= 300_000 for r in records)
+    # evaluate.layout_distance: object (the smoke params): the cross object is the nearest by object mask
+    assert json.loads((cond / "summary.json").read_text())["layout_distance"] == "object"
     exp = client.get_experiment_by_name("conditioning-smoke")
     assert len(client.search_runs([exp.experiment_id])) == 1
 
