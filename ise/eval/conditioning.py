@@ -100,8 +100,7 @@ def _probe(job: tuple) -> dict:
     scene = observe(env, seed, hidden)
     own = execute(env, scene, correct, frames="all")  # 16 frames, encoded as `encode` encodes collected videos
     if _WORKER["cross"] == "nearest":
-        mask = scene.mask if _WORKER["layout_distance"] == "object" else None
-        cross_row = c["retriever"].nearest_layout([cross_row], scene.rgb, mask)[0]
+        cross_row = c["retriever"].nearest_layout([cross_row], scene.rgb, scene.mask)[0]
     states = {"null": None, "cross": c["states"][cross_row][None]}
     if own.success:
         states["own"] = own_state(c["retriever"], own.frames, planner.state_kind)

@@ -159,8 +159,7 @@ def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidd
         if k > 0 and v.belief == "retrieval":
             t0 = time.perf_counter()
             query = np.stack(t.failed_videos[-1:] if p.retrieval_query == "latest" else t.failed_videos)
-            got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None,
-                                       scene.mask if p.match_layout and p.layout_distance == "object" else None)
+            got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None, scene.mask)
             states = got["states"]
             info["retrieved_hidden"] = [_py(h) for h in got["hidden"]]
             target_row = got["best_object_row"]

@@ -90,7 +90,7 @@ class Retriever:
 
     def set_layout_masks(self, signatures: np.ndarray) -> None:
         """The object-mask signatures (rows aligned with the objects, :func:`layout_mask_signatures`)
-        that :meth:`nearest_layout` compares when it is given the scene's mask."""
+        that :meth:`nearest_layout` then compares with the scene's mask instead of the first frames."""
         if len(signatures) != len(self.object_hidden):
             raise ValueError(f"{len(signatures)} mask signatures for {len(self.object_hidden)} objects")
         self.object_masks = np.asarray(signatures, np.float32)
@@ -112,18 +112,18 @@ class Retriever:
     def nearest_layout(self, rows: list[int], first_frame: np.ndarray, mask: np.ndarray | None = None) -> list[int]:
         """For each object row, the training object with the same θ on the layout whose first frame is
         nearest to ``first_frame`` (uint8 (H, W, 3), the current scene), by the encoder's distance;
-        with the scene's object ``mask`` (H, W), on the layout whose *object* lies nearest (L2 of mask
-        signatures, :meth:`set_layout_masks`): the arm's start pose, which dominates the whole-frame
-        distance, is then left out.
+        once :meth:`set_layout_masks` was called, on the layout whose *object* lies nearest to the
+        scene's object ``mask`` (H, W; L2 of mask signatures): the arm's start pose, which dominates
+        the whole-frame distance, is then left out.
 
         An extension of the paper's retrieval for crossed data, where every training layout holds every
         θ: the retrieved object stands for its θ, and the same θ is shown in the training scene that
         looks most like this one (what a plan conditioned on it has to transfer is then smallest). It
         reads the *training* objects' θ labels only; the current scene's θ is never used.
         """
-        if mask is not None:
-            if self.object_masks is None:
-                raise ValueError("nearest_layout by object mask needs set_layout_masks first")
+        if self.object_masks is not None:
+            if mask is None:
+                raise ValueError("this Retriever matches layouts by object mask (set_layout_masks): pass the scene's mask")
             d = np.linalg.norm(self.object_masks - mask_signature(mask)[None], axis=1)
         else:
             f0 = self.encoder.encode(first_frame[None, None])[0]
@@ -139,7 +139,7 @@ class Retriever:
         """n sampled entries → their objects' state vectors (n, D), and for logging the entries' θ.
 
         With ``first_frame`` (the current scene), each sampled object is replaced by the same-θ training
-        object of the nearest layout (:meth:`nearest_layout`; by object mask with ``mask``).
+        object of the nearest layout (:meth:`nearest_layout`; by object ``mask`` once layout masks are set).
         """
         p = self.probs(videos, tau)
         entries = sample_entries(p[None], n, rng)[0]

@@ -107,13 +107,13 @@ def test_nearest_layout_by_object_mask_follows_the_object_not_the_frame():
     r = Retriever(emb, enc, states=np.arange(4)[:, None].astype(np.float32))
     scene_mask = np.zeros((128, 128), bool)
     scene_mask[98:106, 92:100] = True  # a few px off layout 1's object
-    with pytest.raises(ValueError, match="set_layout_masks"):
-        r.nearest_layout([0], frame[0], scene_mask)
+    assert r.nearest_layout([0, 1], frame[0], scene_mask) == [0, 1]  # no layout masks: by frame (layout 0)
     with pytest.raises(ValueError, match="3 mask signatures for 4 objects"):
         r.set_layout_masks(np.zeros((3, 4)))
     r.set_layout_masks(np.stack([mask_signature(masks[lay]) for lay, _ in objs]))
     assert r.nearest_layout([0, 1], frame[0], scene_mask) == [2, 3]  # θ kept, layout 1's object is nearest
-    assert r.nearest_layout([0, 1], frame[0]) == [0, 1]  # by frame: layout 0 (its frame feature is nearer)
+    with pytest.raises(ValueError, match="pass the scene's mask"):
+        r.nearest_layout([0], frame[0])
     # the signature's L2 grows with the offset, so a near miss beats a far one
     sig = mask_signature(scene_mask)
     near, far = (np.linalg.norm(sig - mask_signature(np.roll(scene_mask, k, axis=1))) for k in (2, 8))
