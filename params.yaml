@@ -63,6 +63,7 @@ train:
   guide: true           # pixels + pca: also feed the embedding decoded into its video (PCA basis) as input channels
   p_cross: 0.5          # condition a clip on a same-θ training object's embedding from another layout
   cross_nearest: 2      # that object from the k layouts nearest to the clip's (first frame); 0: any
+  p_loo: 0.0            # a clip keeping its own embedding gets its leave-layout-out form (as a held-out scene's); 0.5 measured, not kept
   batch_size: null
   max_steps: null
   lr: null              # Adam lr; null: the preset's (2e-4 default, 1e-4 paper)

@@ -245,6 +245,11 @@ class TrainParams(SectionModel):
     cross_nearest: int = Field(2, ge=0)
     """With `p_cross`: draw the same-θ object from the k training layouts whose first frame is nearest
     to the clip's (0: from any other layout); the val clips' same-θ embedding is then the nearest's."""
+    p_loo: float = Field(0.0, ge=0.0, le=1.0)
+    """Probability that a training clip conditioned on its own object's embedding gets that embedding
+    as an unseen layout's would be: its canonical video reconstructed by a PCA fitted without the
+    clip's layout, then projected as usual (what the own embedding of a held-out scene looks like:
+    part of it lies outside the training layouts' span). 0: off."""
     batch_size: int | None = Field(None, ge=1)
     """Clips per step (preset: 16 / 128)."""
     max_steps: int | None = Field(None, ge=1)

@@ -40,7 +40,7 @@ RESUMABLE = {"max_steps", "val_every_n_steps", "sample_every_n_steps", "checkpoi
 
 ADDED_LATER = {"state_skip": False, "state_lr_mult": 1.0, "success_share": None, "p_plan": 0.5, "network": "unet3d",
                "time_shift": "default", "p_cross": 0.0, "guide": False, "snr_floor": 0.0,
-               "cross_nearest": 0}
+               "cross_nearest": 0, "p_loo": 0.0}
 """Model params added after models were written: the value a saved ``params.json`` without them
 was trained with (so a model trained before they existed is kept when they are left at that value)."""
 
@@ -243,7 +243,7 @@ def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
     data = data_fingerprint(raw, emb_dir, p.tasks)
     _set_aside_if_incompatible(p, video_dir, data)
     dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
-                         p.balance_tasks, p.success_share, p.p_cross, p.cross_nearest)
+                         p.balance_tasks, p.success_share, p.p_cross, p.cross_nearest, p.p_loo)
     dm.setup()
     module = video_module(p, dm.train_set.states.shape[1], emb_dir)
     n_params = sum(x.numel() for x in module.net.parameters())

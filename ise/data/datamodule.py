@@ -17,6 +17,10 @@ another layout instead of its own object's, so that the model learns to read θ 
 whose layout differs from the scene it plans for, as it must at test time. ``cross_nearest`` = k > 0
 keeps only the k training layouts whose first frame is nearest to the clip's (L2 on the pixels
 encoder's 16 × 16 first frame), and the val clips' fixed choice is then the nearest one.
+
+``p_loo``: with this probability a training clip that keeps its own object's embedding gets it in its
+leave-layout-out form (:func:`ise.data.embeddings.leave_layout_out_pca`), the form a held-out scene's
+own embedding has.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 import torch
 
 from ise.constants import TASKS
-from ise.data.embeddings import load_embeddings
+from ise.data.embeddings import leave_layout_out_pca, load_embeddings
 from ise.data.index import load_frames, read_index
 from ise.encoders import subsample_indices
 
@@ -72,15 +76,21 @@ class ClipSet(torch.utils.data.Dataset):
 
     ``cross_idx`` (n_clips, k) holds, per clip, the state rows of training objects with the clip's θ
     on other layouts (−1 padded); ``p_cross`` is the probability that ``state`` is one of them.
+    ``loo_states`` (rows aligned with ``states``, NaN where there is none): the leave-layout-out form
+    that a clip keeping its own embedding gets with probability ``p_loo``.
     """
 
     def __init__(self, videos: np.ndarray, task: np.ndarray, state_idx: np.ndarray, states: np.ndarray,
                  success: np.ndarray, keys: list[str], object_id: np.ndarray,
-                 cross_idx: np.ndarray | None = None, p_cross: float = 0.0, cross_nearest: int = 0):
+                 cross_idx: np.ndarray | None = None, p_cross: float = 0.0, cross_nearest: int = 0,
+                 loo_states: np.ndarray | None = None, p_loo: float = 0.0):
         self.videos, self.task, self.state_idx, self.states = videos, task, state_idx, states
         self.success, self.keys, self.object_id = success, keys, object_id
         self.cross_idx = cross_idx if cross_idx is not None else np.full((len(videos), 1), -1)
         self.p_cross, self.cross_nearest = p_cross, cross_nearest
+        if p_loo > 0 and loo_states is None:
+            raise ValueError("p_loo > 0 needs loo_states")
+        self.loo_states, self.p_loo = loo_states, p_loo
 
     def __len__(self) -> int:
         return len(self.videos)
@@ -96,10 +106,14 @@ class ClipSet(torch.utils.data.Dataset):
                 j = cross
         else:  # evaluation: a fixed choice per clip (the nearest layout's), so val losses compare across runs
             cross = int(alts[0] if self.cross_nearest else alts[i % len(alts)])
+        state = self.states[max(j, 0)]
+        if self.p_loo > 0 and j >= 0 and j == self.state_idx[i] and not np.isnan(self.loo_states[j, 0]) \
+                and torch.rand(()).item() < self.p_loo:
+            state = self.loo_states[j]
         return {
             "video": to_model(self.videos[i]),
             "task": torch.tensor(int(self.task[i])),
-            "state": torch.from_numpy(self.states[max(j, 0)]),
+            "state": torch.from_numpy(state),
             "has_state": torch.tensor(j >= 0),
             "cross_state": torch.from_numpy(self.states[max(cross, 0)]),
             "has_cross": torch.tensor(cross >= 0),
@@ -116,14 +130,17 @@ def layout_of(rows) -> np.ndarray:
 
 def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str], resolution: int,
                n_frames: int = 8, keep_full: bool = False, state: str = "pca",
-               p_cross: float = 0.0, cross_nearest: int = 0) -> tuple[ClipSet, np.ndarray | None]:
+               p_cross: float = 0.0, cross_nearest: int = 0,
+               p_loo: float = 0.0) -> tuple[ClipSet, np.ndarray | None]:
     """Clips of ``split`` for ``tasks``; with ``keep_full`` also the 8 subsampled frames at full size."""
+    if p_loo > 0 and state != "pca":
+        raise ValueError(f"train.p_loo reprojects the PCA embedding: it needs train.state: pca (got {state!r})")
     splits = [split] if isinstance(split, str) else list(split)
     index = read_index(Path(raw) / "index.parquet")
     rows = index[index["task"].isin(tasks) & index["split"].isin(splits)].reset_index(drop=True)
     if rows.empty:
         raise ValueError(f"no episodes of {tasks} in split {splits} of {raw}/index.parquet")
-    states, state_of, train_by_theta, first_frame = [], {}, {}, {}
+    states, loo, state_of, train_by_theta, first_frame = [], [], {}, {}, {}
     first = index.groupby(["task", "object_id"]).head(1)
     layout = dict(zip(zip(first["task"], first["object_id"]), layout_of(first)))
     for task in tasks:
@@ -132,6 +149,10 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
         frame_dim = emb["raw"].shape[1] // n_frames
         for obj, feat in zip(emb["object_id"], emb["raw"]):
             first_frame.setdefault((task, layout[(task, int(obj))]), feat[:frame_dim])
+        if p_loo > 0:
+            objs = {int(o) for o in emb["object_id"]}
+            z = leave_layout_out_pca(emb, {o: layout[(task, o)] for o in objs})
+            loo.extend(z * np.float32(np.sqrt(z.shape[1])))
         for obj, vec, hid, spl in zip(emb["object_ids"], model_states(emb, state), emb["object_hidden"],
                                       emb["object_split"]):
             state_of[(task, int(obj))] = len(states)
@@ -172,6 +193,8 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
         cross_idx=cross_idx,
         p_cross=p_cross,
         cross_nearest=cross_nearest,
+        loo_states=np.stack(loo).astype(np.float32) if p_loo > 0 else None,
+        p_loo=p_loo,
     )
     return clips, (np.stack(full) if keep_full else None)
 
@@ -200,7 +223,8 @@ def sampling_weights(task: np.ndarray, success: np.ndarray, balance_tasks: bool,
 
 def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
                     num_workers: int = 0, seed: int = 0, state: str = "pca", balance_tasks: bool = False,
-                    success_share: float | None = None, p_cross: float = 0.0, cross_nearest: int = 0):
+                    success_share: float | None = None, p_cross: float = 0.0, cross_nearest: int = 0,
+                    p_loo: float = 0.0):
     """A LightningDataModule with the train split for fitting and the val split for val/loss.
 
     ``balance_tasks``: training clips are drawn with replacement, each task equally likely.
@@ -211,7 +235,7 @@ def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int,
         def setup(self, stage: str | None = None) -> None:
             if not hasattr(self, "train_set"):
                 self.train_set, _ = load_clips(raw, emb_dir, "train", tasks, resolution, state=state,
-                                               p_cross=p_cross, cross_nearest=cross_nearest)
+                                               p_cross=p_cross, cross_nearest=cross_nearest, p_loo=p_loo)
                 self.val_set, _ = load_clips(raw, emb_dir, "val", tasks, resolution, state=state,
                                              cross_nearest=cross_nearest)
 

@@ -92,6 +92,32 @@ def pca_basis(emb: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, float
     return emb["pca_mean"], emb["pca_components"], float(np.median(np.linalg.norm(proj, axis=1)))
 
 
+def leave_layout_out_pca(emb: dict[str, np.ndarray], layout: dict[int, int]) -> np.ndarray:
+    """Per object (rows aligned with ``emb["object_ids"]``): the training objects' ``canonical_pca`` as
+    it would be had their layout been held out (NaN rows for the val / test objects).
+
+    For each training layout, PCA is refitted on the training videos of the *other* layouts; the
+    layout's canonical videos are reconstructed from that basis and projected with the task's PCA as
+    usual (L2-normalised). A held-out scene's own embedding is made the same way: only the part of
+    its video the training layouts explain survives the projection. ``layout``: object ID → layout.
+    """
+    k = emb["pca_components"].shape[0]
+    row_layout = np.array([layout[int(o)] for o in emb["object_id"]])
+    obj_layout = np.array([layout[int(o)] for o in emb["object_ids"]])
+    train_rows, train_objs = emb["split"] == "train", emb["object_split"] == "train"
+    out = np.full((len(emb["object_ids"]), k), np.nan, dtype=np.float32)
+    for lay in np.unique(obj_layout[train_objs]):
+        fit = train_rows & (row_layout != lay)
+        sel = train_objs & (obj_layout == lay)
+        if fit.sum() < 2:
+            raise ValueError(f"leave-layout-out PCA: layout {lay} is the only training layout with videos")
+        pca = fit_pca(emb["raw"][fit], k)
+        recon = pca.inverse_transform(pca.transform(emb["canonical"][sel]))
+        z = (recon - emb["pca_mean"]) @ emb["pca_components"].T
+        out[sel] = z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), 1e-12)
+    return out
+
+
 def save_embeddings(path: Path, data: dict[str, np.ndarray]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.npz")
