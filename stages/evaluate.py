@@ -8,9 +8,12 @@ unsolved, seconds_per_replan by component, success_within_k, per-trial replans, 
 to first success) and `reports/eval/summary.json`; logs an
 MLflow parent run per (variant, task) with a child run per trial (GIFs for the first trials). Finished
 trials are kept in `data/eval/<setting hash>/` (persist): an interrupted run resumes after the last
-finished trial, and runs with other params (ablations) keep their own trials. The bc / cql variants
-(policies from `data/baselines`, no video model) keep theirs apart, keyed by M, the seeds and the
-policies, so retraining a baseline does not rerun the video variants' trials or the other way round.
+finished trial, and runs with other params (ablations) keep their own trials. The setting hashed
+covers the evaluate and action params, the model and upsampler, the action calibration and the
+source of the packages that turn a scene and a plan into a result (a changed decoder reruns the
+trials). The bc / cql variants (policies from `data/baselines`, no video model) keep theirs apart,
+keyed by M, the seeds, the policies and their code (`ise/baselines`, `ise/envs`), so retraining a
+baseline does not rerun the video variants' trials or the other way round.
 `evaluate.backend: ray` runs the trials as Ray tasks with the same results.
 """
 
@@ -86,13 +89,28 @@ def _video_setting(p, action, models: Path) -> dict:
     from ise.action import CALIBRATION_PATH
 
     setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
+    # the code that turns a scene and a plan into a result: a changed decoder must not reuse old trials
+    setting["code_sha1"] = _code_sha1("action", "planning", "models", "envs", "encoders", "data")
     return setting
+
+
+def _code_sha1(*packages: str, root: Path | None = None) -> str:
+    """sha1 over the source and data files (.py, .json, .xml) of these subpackages of ``root`` (`ise`)."""
+    root = Path(__file__).resolve().parents[1] / "ise" if root is None else Path(root)
+    h = hashlib.sha1()
+    for pkg in packages:
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".json", ".xml") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()
 
 
 def _policy_setting(p, policies: list[str], baselines: Path) -> dict:
     """What changes the bc / cql results: M, the trial seeds and the trained policies (a retrained one
     starts afresh; the video model, the action module and the planning params play no part)."""
-    setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {}}
+    setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {},
+               "code_sha1": _code_sha1("baselines", "envs")}
     for algo in policies:
         for task in p.tasks:
             model = baselines / algo / task / MODEL_FILE

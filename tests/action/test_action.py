@@ -304,3 +304,20 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
     else:
         # inside the success tolerance (reports/calibration/summary.json: pick 0.075, brick 0.005)
         assert abs(decoded.guess - guess) < {"pick_bar": 0.02, "slide_brick": 0.003}[task]
+
+
+def test_contact_frame_is_read_from_frame_one_so_a_generated_plans_offset_is_not_contact():
+    from ise.action.tasks._bars import MOVE_EPS, contact_frame
+
+    still = np.zeros((8, 3))
+    moving = still.copy()
+    moving[4:, 0] = [0.03, 0.07, 0.12, 0.18]  # the bar moves from frame 4 on: contact at frame 3
+    assert contact_frame(moving) == 3
+    # a generated plan: frames 1.. the generator's, the bar a generator pixel (1.5 cm) off frame 0's
+    generated = moving.copy()
+    generated[1:, 1] += 1.5 * MOVE_EPS
+    assert contact_frame(generated) == 3
+    assert contact_frame(still) == 7  # never moves: the last frame
+    early = still.copy()
+    early[2:, 0] = 0.05  # moved by frame 2: contact at frame 1, the earliest
+    assert contact_frame(early) == 1

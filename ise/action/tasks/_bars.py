@@ -3,7 +3,8 @@
 The bar's own motion does not tell where it was pushed or grasped: the wrist does, relative to the
 bar's visible centre, at the moment of contact, which the bar's first motion marks. Both bars track
 the bar (6-DoF) and the wrist (translations) and read the wrist's offset along the bar's axis at the
-contact frame k: the last frame before the bar has moved ``MOVE_EPS``, at least frame 1. A small
+contact frame k: the last frame before the bar has moved ``MOVE_EPS`` from where frame 1 shows it
+(:func:`contact_frame`), at least frame 1. A small
 patch's fitted depth is its weakest direction, so the wrist's pixel is lifted onto the bar's vertical
 plane instead (at contact the wrist is at the bar).
 """
@@ -20,7 +21,7 @@ from ise.action.tracking import Track, track_body
 from ise.params import ActionParams
 
 MOVE_EPS = 0.01
-"""The bar has "moved" once its tracked point is this far (m) from where it started."""
+"""The bar has "moved" once its tracked point is this far (m) from where frame 1 shows it."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,14 +57,27 @@ def bar_pose(mask: np.ndarray, depth: np.ndarray, cmat: np.ndarray) -> tuple[np.
     return c + axis * 0.5 * (lo + hi), axis
 
 
+def contact_frame(subgoals: np.ndarray) -> int:
+    """The contact frame k of the bar's tracked points (T, 3): the last frame before the bar is
+    ``MOVE_EPS`` from where it is in frame 1, at least frame 1 (T − 1 if it never moves).
+
+    Frame 1, not 0: in a generated plan frame 0 is the real scene and frames 1.. are the generator's,
+    whose bar can sit a pixel of the generator's (1–2 cm at 32²) off the real one before anything
+    moved; measured from frame 0 that offset read as contact at frame 1 in most generated push and
+    pick plans. No scripted episode moves the bar before frame 2 of 8, so real videos read the same.
+    """
+    moved = np.linalg.norm(subgoals - subgoals[1], axis=1) > MOVE_EPS
+    moved[:2] = False
+    first = int(np.argmax(moved)) if moved.any() else len(subgoals)
+    return max(first - 1, 1)
+
+
 def read_contact(x: PlanInputs, p: ActionParams) -> Contact:
     """Track the bar and the wrist through the plan and read where they meet."""
     bar = track_body(x.plan, x.depth, x.mask, x.cmat, p)
     wrist = track_body(x.plan, x.depth, x.wrist_mask, x.cmat, p, translation_only=True)
     centre, axis = bar_pose(x.mask, x.depth, x.cmat)
-    moved = np.linalg.norm(bar.subgoals - bar.subgoals[0], axis=1) > MOVE_EPS
-    first = int(np.argmax(moved)) if moved.any() else len(x.plan)
-    k = max(first - 1, 1)
+    k = contact_frame(bar.subgoals)
     normal = np.cross(axis, [0.0, 0.0, 1.0])
     at = ray_plane(wrist.uv[k], x.cmat, centre, normal / np.linalg.norm(normal))
     return Contact(k, float((at - centre) @ axis), centre, axis, wrist.uv[k], {"object": bar, "wrist": wrist})
