@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import logging
 import os
@@ -44,19 +45,12 @@ log = logging.getLogger("plan_decoding")
 BAR_TASKS = ("push_bar", "pick_bar")
 
 
-def _from_frame0(subgoals: np.ndarray) -> int:
-    """The contact frame as read before `contact_frame`: the bar's motion measured from frame 0."""
-    moved = np.linalg.norm(subgoals - subgoals[0], axis=1) > _bars.MOVE_EPS
-    first = int(np.argmax(moved)) if moved.any() else len(subgoals)
-    return max(first - 1, 1)
-
-
 @contextlib.contextmanager
 def contact_rule(rule: str):
     """Decode with the bars' contact frame read from frame 1 (``frame1``, the decoder's) or 0."""
     saved = _bars.contact_frame
     if rule == "frame0":
-        _bars.contact_frame = _from_frame0
+        _bars.contact_frame = functools.partial(saved, reference=0)
     try:
         yield
     finally:

@@ -317,6 +317,7 @@ def test_contact_frame_is_read_from_frame_one_so_a_generated_plans_offset_is_not
     generated = moving.copy()
     generated[1:, 1] += 1.5 * MOVE_EPS
     assert contact_frame(generated) == 3
+    assert contact_frame(generated, reference=0) == 1  # the rule before: the offset read as contact
     assert contact_frame(still) == 7  # never moves: the last frame
     early = still.copy()
     early[2:, 0] = 0.05  # moved by frame 2: contact at frame 1, the earliest

@@ -57,17 +57,19 @@ def bar_pose(mask: np.ndarray, depth: np.ndarray, cmat: np.ndarray) -> tuple[np.
     return c + axis * 0.5 * (lo + hi), axis
 
 
-def contact_frame(subgoals: np.ndarray) -> int:
+def contact_frame(subgoals: np.ndarray, reference: int = 1) -> int:
     """The contact frame k of the bar's tracked points (T, 3): the last frame before the bar is
-    ``MOVE_EPS`` from where it is in frame 1, at least frame 1 (T − 1 if it never moves).
+    ``MOVE_EPS`` from where frame ``reference`` shows it, at least frame 1 (T − 1 if it never moves).
 
     Frame 1, not 0: in a generated plan frame 0 is the real scene and frames 1.. are the generator's,
     whose bar can sit a pixel of the generator's (1–2 cm at 32²) off the real one before anything
-    moved; measured from frame 0 that offset read as contact at frame 1 in most generated push and
-    pick plans. No scripted episode moves the bar before frame 2 of 8, so real videos read the same.
+    moved; measured from frame 0 (``reference=0``, the rule before) that offset read as contact at
+    frame 1 in 30 of 30 held-out push plans (`benchmarks/plan_decoding.py`). On the dataset's real
+    videos the two readings agree: in 119 of 120 push and pick episodes (60 each, successes and
+    failures, native 128²).
     """
-    moved = np.linalg.norm(subgoals - subgoals[1], axis=1) > MOVE_EPS
-    moved[:2] = False
+    moved = np.linalg.norm(subgoals - subgoals[reference], axis=1) > MOVE_EPS
+    moved[: reference + 1] = False
     first = int(np.argmax(moved)) if moved.any() else len(subgoals)
     return max(first - 1, 1)
 
