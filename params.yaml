@@ -152,6 +152,7 @@ evaluate:
   refine_steps: 20      # ours_refine: Adam steps on the embedding per replan (reference: 40-100)
   refine_lr: 1.0e-3
   refine_batch: 1       # noise/timestep draws per refinement step
+  refine_shared: true   # ours_refine: one refined embedding conditions all n candidates (reference); false: one per candidate
   reject_kernel: l2     # l2 on raw pixels | dinov2 (needs weights)
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
   sampling_steps: 6     # sampler steps per plan; null: the model's (train.sampling_steps, 25). conditioning plans alike

@@ -9,9 +9,15 @@ variants' trials run twice in this process, with one torch thread as in an evalu
 
 - old: :func:`old_run_trial`, the trial loop as it was before this benchmark's change (one variant at
   a time, every execution rendered at 16 frames, every failure turned into a model clip, the action
-  calibration read at every decode), kept here verbatim as the baseline;
+  calibration read at every decode), kept here verbatim as the baseline, with a planner whose
+  networks keep fp32 weights that bf16 autocast casts at every call (``cast_weights=False``);
 - new: :func:`ise.planning.replanner.run_trials` (all variants of the trial together: attempt 0 made
-  once for all of them, executions rendering only the frames that are read).
+  once for all of them, executions rendering only the frames that are read) with the evaluation's
+  planner (networks with bf16 weights, :func:`ise.models.precision.bf16_weights`).
+
+Both paths run without `evaluate.match_layout` and with `evaluate.refine_shared` false, which the old
+loop predates: the first changes which embeddings condition the plans, the second also halves the
+refinement's batch; both are method choices, measured by the evaluation itself, not engineering.
 
 Old and new alternate which goes first from trial to trial, so that load drift on a shared machine
 hits both alike. Every attempt's guess, success, chosen candidate and retrieved θ must be the same in
@@ -24,6 +30,7 @@ engineering gain can be measured apart from a change of network (run it once per
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
@@ -152,6 +159,7 @@ def main(argv: list[str] | None = None) -> None:
     from ise.envs.calibration import eval_hidden
     from ise.eval.evaluate import _init_worker, build_context
     from ise.params import load_section
+    from ise.planning.planner import load_planner
     from ise.planning.replanner import run_trials, variant
 
     p = load_section(args.params, "evaluate")
@@ -162,6 +170,11 @@ def main(argv: list[str] | None = None) -> None:
         log.warning("evaluate.match_layout is true but the old loop predates it: both paths run without it "
                     "(the retrieved θ is the same; only the layout swap is left out)")
         p = p.model_copy(update={"match_layout": False})
+    if p.refine_shared:
+        # the old loop refines one draw per candidate: sharing one refined embedding changes the plans
+        log.warning("evaluate.refine_shared is true but the old loop refines one embedding per candidate: "
+                    "both paths run with refine_shared false")
+        p = p.model_copy(update={"refine_shared": False})
     action = load_section(args.params, "action")
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw,
              "weights": load_section(args.params, "encode").weights}
@@ -172,10 +185,13 @@ def main(argv: list[str] | None = None) -> None:
     wall = {"old": 0.0, "new": 0.0}
     spent = {"old": defaultdict(float), "new": defaultdict(float)}
     counts, mismatches, per_task = {"attempts": 0, "trials": 0}, [], {}
-    planner = None
+    planner = old_planner = None
     for task in tasks:
         ctx = build_context(task, paths, p, action, planner)
         planner = ctx.planner
+        if old_planner is None:  # the old path's planner: fp32 weights that autocast casts at every call
+            old_planner = load_planner(Path(args.models), p.upsample, p.sampler(), cast_weights=False)
+        old_ctx = dataclasses.replace(ctx, planner=old_planner)
         per_task[task] = {"attempts": 0, "old_seconds": 0.0, "new_seconds": 0.0}
         for i in range(args.trials):
             seed = p.seed_start + i
@@ -184,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
             for path in (("old", "new") if i % 2 == 0 else ("new", "old")):
                 t0 = time.perf_counter()
                 if path == "old":
-                    got[path] = {v.name: old_run_trial(ctx, v, p, seed, hidden) for v in variants}
+                    got[path] = {v.name: old_run_trial(old_ctx, v, p, seed, hidden) for v in variants}
                 else:
                     got[path] = run_trials(ctx, variants, p, seed, hidden)
                 dt = time.perf_counter() - t0

@@ -511,6 +511,10 @@ class EvaluateParams(SectionModel):
     """Adam learning rate of refinement (paper: 1e-3)."""
     refine_batch: int = Field(1, ge=1)
     """Noise / timestep draws per refinement step (the loss averages over them)."""
+    refine_shared: bool = True
+    """`ours_refine`: refine one embedding per replan (drawn from N(μ, Σ)) and condition all n
+    candidates on it, so that they differ by their sampler noise, as the reference's
+    `refine_from_scratch` does; false: refine one draw per candidate (n times the refinement cost)."""
     reject_kernel: Literal["l2", "dinov2"] = "l2"
     """K of the rejection module: L2 on raw pixels, or DINOv2 cosine (needs DINOv2 weights: encode.weights)."""
     upsample: bool = True

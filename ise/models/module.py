@@ -128,12 +128,14 @@ class VideoDiffusionModule(L.LightningModule):
                state_mask: torch.Tensor | None = None, mode: int = MODE_PLAN,
                generator: torch.Generator | None = None, guidance_scale: float | None = None,
                use_ema: bool = True, steps: int | None = None, solver: str = "ddim",
-               spacing: str = "leading", guidance_steps: int | None = None) -> torch.Tensor:
+               spacing: str = "leading", guidance_steps: int | None = None,
+               net: torch.nn.Module | None = None) -> torch.Tensor:
         """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w).
 
         ``steps`` (None: the trained ``sampling_steps``), ``solver``, ``spacing`` and ``guidance_steps``
-        choose the sampler (:meth:`VideoDiffusion.sample`)."""
-        net = self.ema if use_ema else self.net
+        choose the sampler (:meth:`VideoDiffusion.sample`). ``net``: the network to sample with instead
+        of the EMA (``use_ema``) or the trained one, e.g. the planner's bf16-weight copy of the EMA."""
+        net = net if net is not None else (self.ema if use_ema else self.net)
         b = first.shape[0]
         modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
         scale = self.hparams.guidance_scale if guidance_scale is None else guidance_scale

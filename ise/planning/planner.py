@@ -4,7 +4,8 @@
 ``data/models/upsampler/last.ckpt``. :meth:`Planner.plan` turns the real first frame and n state
 vectors (or the null embedding) into n 8-frame plans: DDIM (or the sampler it is given) at the
 diffusion resolution, then super-resolution to the frame size. Sampling runs under bf16 autocast on
-AMX CPUs (as training did).
+AMX CPUs (as training did), with copies of the networks whose weights are already bf16
+(:func:`ise.models.precision.bf16_weights`: the same results without a weight cast per call).
 """
 
 from __future__ import annotations
@@ -20,18 +21,19 @@ from ise.data.datamodule import resize_video, to_model, to_uint8
 from ise.encoders import subsample_indices
 from ise.models import MODE_PLAN
 from ise.models.module import UpsamplerModule, VideoDiffusionModule
-from ise.models.precision import has_amx
+from ise.models.precision import bf16_weights, has_amx
 
 
 def autocast(enabled: bool):
     return torch.autocast("cpu", dtype=torch.bfloat16) if enabled else contextlib.nullcontext()
 
 
-def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None):
+def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None, cast_weights: bool = True):
     """The Planner of a `train` stage output directory; clear errors when it is missing.
 
     ``sampler``: keywords of the module's ``sample`` (``EvaluateParams.sampler``: steps, solver,
-    spacing, guidance scale and steps); None samples with the model's own DDIM settings."""
+    spacing, guidance scale and steps); None samples with the model's own DDIM settings.
+    ``cast_weights``: see :class:`Planner`."""
     models_dir = Path(models_dir)
     ckpt = models_dir / "video" / "last.ckpt"
     if not ckpt.exists():
@@ -44,12 +46,18 @@ def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None =
             raise FileNotFoundError(f"upsampler {sr_ckpt} is missing: run `dvc repro train` (train.sr_steps > 0) "
                                     "or set evaluate.upsample: false")
         sr = UpsamplerModule.load_from_checkpoint(sr_ckpt, map_location="cpu").net.eval()
-    return Planner(module, sr, bf16=has_amx(), sampler=sampler)
+    return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights)
 
 
 class Planner:
-    def __init__(self, module, upsampler=None, bf16: bool = False, sampler: dict | None = None):
-        self.module, self.upsampler, self.bf16 = module, upsampler, bf16
+    def __init__(self, module, upsampler=None, bf16: bool = False, sampler: dict | None = None,
+                 cast_weights: bool = True):
+        """``cast_weights``: under bf16, plan and refine with copies of the networks whose weights are
+        bf16 (false: the fp32 networks, which autocast casts at every call; the same results, slower)."""
+        self.module, self.bf16 = module, bf16
+        cast = bf16 and cast_weights
+        self.net = bf16_weights(module.ema) if cast else module.ema  # what planning and refinement run
+        self.upsampler = bf16_weights(upsampler) if cast and upsampler is not None else upsampler
         self.sampler = dict(sampler or {})
         data = module.hparams.get("data") or {}
         self.state_kind = data.get("state", "raw")
@@ -85,7 +93,7 @@ class Planner:
         t0 = time.perf_counter()
         with autocast(self.bf16):
             fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed),
-                                     **self.sampler)
+                                     net=self.net, **self.sampler)
         low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
         t1 = time.perf_counter()
         size = first.shape[0]

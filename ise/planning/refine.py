@@ -24,7 +24,8 @@ def gaussian_init(states: np.ndarray, n: int, rng: np.random.Generator) -> np.nd
 
 
 def refine_embeddings(module, videos: torch.Tensor, task: int, init: np.ndarray, steps: int, lr: float,
-                      batch: int, generator: torch.Generator) -> tuple[np.ndarray, list[float]]:
+                      batch: int, generator: torch.Generator,
+                      net: torch.nn.Module | None = None) -> tuple[np.ndarray, list[float]]:
     """Refine each row of ``init`` (n, D) independently on the failed interactions ``videos``.
 
     Args:
@@ -34,11 +35,13 @@ def refine_embeddings(module, videos: torch.Tensor, task: int, init: np.ndarray,
         init: (n, D) initial embeddings.
         steps, lr: Adam steps and learning rate; batch: (t, ε) draws per failure and step.
         generator: for the timesteps and noise.
+        net: the network to run (default: the module's EMA network), e.g. the planner's bf16-weight
+            copy of it (:attr:`ise.planning.planner.Planner.net`, the same results under autocast).
 
     Returns:
         The refined embeddings (n, D) and the mean loss per step (for logging).
     """
-    net = module.ema
+    net = module.ema if net is None else net
     net.requires_grad_(False)
     n, k = init.shape[0], videos.shape[0]
     e = torch.tensor(init, dtype=torch.float32, requires_grad=True)

@@ -166,12 +166,15 @@ def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidd
             sec["retrieve"] = time.perf_counter() - t0
         elif k > 0 and v.belief == "refine":
             t0 = time.perf_counter()
-            init = gaussian_init(ctx.states, n, rng)
+            init = gaussian_init(ctx.states, 1 if p.refine_shared else n, rng)
             clips = torch.stack(t.failed_clips[-1:] if p.retrieval_query == "latest" else t.failed_clips)
             with autocast(ctx.planner.bf16):
                 states, losses = refine_embeddings(ctx.planner.module, clips, task_idx, init, p.refine_steps,
                                                    p.refine_lr, p.refine_batch,
-                                                   torch.Generator().manual_seed(_seed(seed, k, 2)))
+                                                   torch.Generator().manual_seed(_seed(seed, k, 2)),
+                                                   net=ctx.planner.net)
+            if p.refine_shared:  # every candidate is conditioned on the one refined embedding
+                states = np.repeat(states, n, axis=0)
             info["refine_loss"] = [losses[0], losses[-1]] if losses else []
             sec["refine"] = time.perf_counter() - t0
         out = ctx.planner.plan(scene.rgb, task_idx, states, n, _seed(seed, k, 0))

@@ -182,6 +182,7 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
 
     ctx = _tiny_context("open_box", kernel)
     p = EvaluateParams(max_attempts=6, refine_steps=2, match_layout=False)  # plain retrieval: states = entries
+    refined = False
     try:
         for name in ("ours", "ours_refine", "avdc"):
             ctx.planner.calls.clear(), ctx.retriever.samples.clear(), kernel_calls.clear()
@@ -219,6 +220,18 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
             if len(att) > 1 and name == "ours_refine":
                 assert att[1]["seconds"]["refine"] > 0
                 assert ctx.planner.calls[1]["states"] is not None and not ctx.retriever.samples
+                # refine_shared (default): one refined embedding conditions both candidates
+                st = ctx.planner.calls[1]["states"]
+                assert st.shape[0] == 2 and np.array_equal(st[0], st[1])
+                refined = True
+        if refined:  # the same trial (same first attempt) refining one draw per candidate instead
+            ctx.planner.calls.clear()
+            res = run_trial(ctx, variant("ours_refine"), p.model_copy(update={"refine_shared": False,
+                                                                              "max_attempts": 2}),
+                            200_000, "lift")
+            assert len(res["attempts"]) == 2
+            st = ctx.planner.calls[1]["states"]
+            assert st.shape[0] == 2 and not np.allclose(st[0], st[1])
     finally:
         ctx.env.close()
 
@@ -246,7 +259,8 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
 
     bench = _old_path()
     ctx = _tiny_context(task)
-    p = EvaluateParams(max_attempts=4, refine_steps=2, match_layout=False)  # the old loop predates it
+    # the old loop predates match_layout and refine_shared (it refines one draw per candidate)
+    p = EvaluateParams(max_attempts=4, refine_steps=2, match_layout=False, refine_shared=False)
     variants = [variant(name) for name, (_, select) in VARIANTS.items() if select != "policy"]
     try:
         for seed in (200_000, 200_001):
