@@ -138,9 +138,13 @@ def main(argv: list[str] | None = None) -> None:
         for rule in ("frame1", "frame0"):
             if rule in r and r["continuous"]:
                 p = r[rule]["plan"]
-                log.info("%s, contact from %s: plan error %+.4f ± %.4f (abs %.4f), contact frames plan %s real %s",
-                         task, rule, p["signed_error"], p["signed_error_sem"], p["abs_error"],
-                         p.get("contact_frame_counts"), r[rule]["real"].get("contact_frame_counts"))
+                if task in BAR_TASKS:
+                    log.info("%s, contact from %s: plan error %+.4f ± %.4f (abs %.4f), contact frames plan %s "
+                             "real %s", task, rule, p["signed_error"], p["signed_error_sem"], p["abs_error"],
+                             p.get("contact_frame_counts"), r[rule]["real"].get("contact_frame_counts"))
+                else:
+                    log.info("%s: plan error %+.4f ± %.4f (abs %.4f), real videos %+.4f", task, p["signed_error"],
+                             p["signed_error_sem"], p["abs_error"], r[rule]["real"]["signed_error"])
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=1) + "\n")
