@@ -224,14 +224,14 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
                 st = ctx.planner.calls[1]["states"]
                 assert st.shape[0] == 2 and np.array_equal(st[0], st[1])
                 refined = True
-        if refined:  # the same trial (same first attempt) refining one draw per candidate instead
-            ctx.planner.calls.clear()
-            res = run_trial(ctx, variant("ours_refine"), p.model_copy(update={"refine_shared": False,
-                                                                              "max_attempts": 2}),
-                            200_000, "lift")
-            assert len(res["attempts"]) == 2
-            st = ctx.planner.calls[1]["states"]
-            assert st.shape[0] == 2 and not np.allclose(st[0], st[1])
+        assert refined  # this seed's first attempt fails, so ours_refine refined at attempt 1
+        # the same trial (same first attempt) refining one draw per candidate instead
+        ctx.planner.calls.clear()
+        res = run_trial(ctx, variant("ours_refine"), p.model_copy(update={"refine_shared": False, "max_attempts": 2}),
+                        200_000, "lift")
+        assert len(res["attempts"]) == 2
+        st = ctx.planner.calls[1]["states"]
+        assert st.shape[0] == 2 and not np.allclose(st[0], st[1])
     finally:
         ctx.env.close()
 
