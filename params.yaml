@@ -49,10 +49,11 @@ encode:
   mlflow_experiment: encode
 
 train:
-  preset: default       # default (CPU, <= 30 min) | paper (SPEC 4: base 128, batch 128, 12k steps)
+  preset: default       # default ((2+1)-D convs, base 24, batch 8, 2000 steps: <= 30 min on 2 AVX2 cores) | paper (SPEC 4: base 128, batch 128, 12k steps)
   encoder: pixels       # whose canonical embeddings condition the model
   resolution: 32        # diffusion resolution (upsampled to 128 by the super-resolution model)
   base_channels: null   # null: the preset's value
+  conv: null            # 3d (3x3x3, the paper's) | 2+1d (3x3 per frame, then 3 taps over time); null: the preset's (2+1d / 3d)
   channel_mult: null
   num_res_blocks: null
   attention_levels: null
@@ -75,7 +76,9 @@ train:
   p_drop_state: 0.2     # embedding -> null token with this probability in training
   p_drop_mode: 0.2      # mode -> null mode with this probability
   num_timesteps: 100
-  sampling_steps: 25    # DDIM steps of the plans train itself samples (plan quality, GIFs); evaluate.sampling_steps sets evaluation's
+  sampling_steps: 6     # sampler steps of the plans train itself samples (plan quality, GIFs); evaluate.sampling_steps sets evaluation's
+  sampling_solver: dpmpp    # that sampler: dpmpp (DPM-Solver++ 2M, as evaluate) | ddim (the paper's, 25 steps)
+  sampling_spacing: trailing  # leading | trailing (dpmpp needs trailing)
   min_snr_gamma: 5.0
   snr_floor: 1.0        # floor of the x0-space loss weight (1: high-noise steps weighted ~1 instead of ~SNR)
   guidance_scale: 1.0   # classifier-free guidance over the embedding; 0 = off (the paper's)
@@ -84,7 +87,7 @@ train:
   devices: auto
   strategy: auto        # e.g. ddp with devices: 8 for multi-GPU
   num_nodes: 1
-  val_every_n_steps: 300
+  val_every_n_steps: 500
   sample_every_n_steps: 600
   checkpoint_every_n_steps: 100
   sr_steps: 200         # upsampler steps (fp32 on CPU)

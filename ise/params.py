@@ -207,14 +207,19 @@ class TrainParams(SectionModel):
     with Lightning into `data/models/`. Size fields left `null` take the preset's value."""
 
     preset: Literal["default", "paper"] = "default"
-    """`default`: a 3.6M-parameter 3-level U-Net, batch 16, 1500 steps (≤ 30 min on a 2-core AMX CPU);
-    `paper`: base 128, mult (1, 2, 3, 4), 2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
+    """`default`: a 1.7M-parameter 3-level U-Net with factorised (2+1)-D convolutions, base 24, batch 8,
+    2000 steps (≤ 30 min on a 2-core AVX2 CPU); `paper`: 3×3×3 convolutions, base 128, mult (1, 2, 3, 4),
+    2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""
     resolution: int = Field(32, ge=8)
     """Diffusion resolution (SPEC §4: 32²; the upsampler brings plans to 128²)."""
     base_channels: int | None = Field(None, ge=4)
-    """U-Net base channels (preset: 32 / 128)."""
+    """U-Net base channels (preset: 24 / 128)."""
+    conv: Literal["3d", "2+1d"] | None = None
+    """How the U-Net's residual blocks convolve: `3d` (3×3×3, the paper's) or `2+1d` (a 3×3 convolution
+    per frame, then a 3-tap one over time: 12 of the 27 taps, `ise.models.unet.SpaceTimeConv`).
+    null: the preset's (2+1d / 3d)."""
     channel_mult: list[Annotated[int, Field(ge=1)]] | None = None
     """Channel multiplier per level (preset: [1, 2, 2] / [1, 2, 3, 4])."""
     num_res_blocks: int | None = Field(None, ge=1)
@@ -251,9 +256,9 @@ class TrainParams(SectionModel):
     clip's layout, then projected as usual (what the own embedding of a held-out scene looks like:
     part of it lies outside the training layouts' span). 0: off."""
     batch_size: int | None = Field(None, ge=1)
-    """Clips per step (preset: 16 / 128)."""
+    """Clips per step (preset: 8 / 128)."""
     max_steps: int | None = Field(None, ge=1)
-    """Optimiser steps (preset: 1500 / 12000)."""
+    """Optimiser steps (preset: 2000 / 12000)."""
     lr: float | None = Field(None, ge=0.0)
     """Adam learning rate (preset: 2e-4 / 1e-4, the paper's)."""
     state: Literal["pca", "raw"] = "pca"
@@ -277,8 +282,14 @@ class TrainParams(SectionModel):
     """Probability of replacing the mode token by the null mode in training."""
     num_timesteps: int = Field(100, ge=2)
     """Diffusion training timesteps (paper: 100)."""
-    sampling_steps: int = Field(25, ge=1)
-    """DDIM sampling steps (paper: 25)."""
+    sampling_steps: int = Field(6, ge=1)
+    """Sampler steps of the plans the train stage samples itself (plan quality, GIFs) and the model's
+    default for `evaluate.sampling_steps: null` (paper: 25 DDIM steps)."""
+    sampling_solver: Literal["ddim", "dpmpp"] = "dpmpp"
+    """Sampler of the train stage's own plans (plan quality, GIFs): `dpmpp` (DPM-Solver++ 2M, the
+    evaluation's) or `ddim` (the paper's)."""
+    sampling_spacing: Literal["leading", "trailing"] = "trailing"
+    """Timestep spacing of that sampler (`dpmpp` needs `trailing`)."""
     min_snr_gamma: float = Field(5.0, ge=0.01)
     """γ of the min-SNR loss weight (paper: 5)."""
     snr_floor: float = Field(1.0, ge=0.0)
@@ -296,7 +307,7 @@ class TrainParams(SectionModel):
     """Lightning strategy (`auto`, `ddp`, ...)."""
     num_nodes: int = Field(1, ge=1)
     """Lightning nodes for multi-node DDP."""
-    val_every_n_steps: int = Field(300, ge=1)
+    val_every_n_steps: int = Field(500, ge=1)
     """Compute val/loss every N steps."""
     sample_every_n_steps: int = Field(600, ge=1)
     """Log sample GIFs (conditioned and null embedding) every N steps."""
@@ -316,6 +327,18 @@ class TrainParams(SectionModel):
     """Tasks the shared model is trained on."""
     mlflow_experiment: str = Field("train", min_length=1)
     """MLflow experiment of the training run."""
+
+    @model_validator(mode="after")
+    def _sampler_ok(self):
+        problem = sampler_problem(self.sampling_solver, self.sampling_spacing, self.sampling_steps,
+                                  self.num_timesteps)
+        if problem:
+            raise ValueError(f"train.sampling_solver / sampling_spacing: {problem}")
+        return self
+
+    def sampler(self) -> dict:
+        """The sampler keywords of the module's ``sample`` for the train stage's own plans."""
+        return {"steps": self.sampling_steps, "solver": self.sampling_solver, "spacing": self.sampling_spacing}
 
 
 @section("action")

@@ -36,11 +36,11 @@ log = logging.getLogger(__name__)
 # any other change makes the old checkpoint a different model
 RESUMABLE = {"max_steps", "val_every_n_steps", "sample_every_n_steps", "checkpoint_every_n_steps", "sr_steps",
              "sr_batch_size", "sr_base_channels", "num_workers", "accelerator", "devices", "strategy",
-             "num_nodes", "precision", "mlflow_experiment"}
+             "num_nodes", "precision", "mlflow_experiment", "sampling_solver", "sampling_spacing"}
 
 ADDED_LATER = {"state_skip": False, "state_lr_mult": 1.0, "success_share": None, "p_plan": 0.5, "network": "unet3d",
                "time_shift": "default", "p_cross": 0.0, "guide": False, "snr_floor": 0.0,
-               "cross_nearest": 0, "p_loo": 0.0}
+               "cross_nearest": 0, "p_loo": 0.0, "conv": "3d"}
 """Model params added after models were written: the value a saved ``params.json`` without them
 was trained with (so a model trained before they existed is kept when they are left at that value)."""
 
@@ -49,15 +49,15 @@ class SampleGifs(L.Callback):
     """Every N steps, plans for fixed val first frames, with the object's canonical embedding and with the
     null embedding, written as a GIF (ground truth | conditioned | null) and logged to the MLflow run."""
 
-    def __init__(self, clips: ClipSet, every: int, out_dir: Path, n: int = 4):
+    def __init__(self, clips: ClipSet, every: int, out_dir: Path, n: int = 4, sampler: dict | None = None):
         idx = [i for i in range(len(clips)) if clips.success[i] and clips.state_idx[i] >= 0][:n]
         self.batch = [clips[i] for i in idx]
-        self.every, self.out_dir = every, Path(out_dir)
+        self.every, self.out_dir, self.sampler = every, Path(out_dir), sampler or {}
 
     def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx):
         step = trainer.global_step
         if self.batch and step % self.every == 0 and step > 0:
-            path = write_sample_gif(module, self.batch, self.out_dir / f"samples_step{step:06d}.gif")
+            path = write_sample_gif(module, self.batch, self.out_dir / f"samples_step{step:06d}.gif", **self.sampler)
             exp = getattr(trainer.logger, "experiment", None)
             if exp is not None and hasattr(trainer.logger, "run_id"):
                 exp.log_artifact(trainer.logger.run_id, str(path), "samples")
@@ -115,7 +115,8 @@ def video_module(p: TrainParams, state_dim: int, emb_dir: Path) -> VideoDiffusio
                          f"train.encoder: pixels and train.state: pca (got {p.encoder!r}, {p.state!r})")
     unet = {"base_channels": p.base_channels, "channel_mult": tuple(p.channel_mult), "num_res_blocks": p.num_res_blocks,
             "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": len(TASKS),
-            "state_skip": p.state_skip, "network": p.network, "time_shift": p.time_shift, "guide": p.guide}
+            "state_skip": p.state_skip, "network": p.network, "time_shift": p.time_shift, "guide": p.guide,
+            "conv": p.conv}
     # the planner reads these back from the checkpoint to build its state vectors the same way
     data_info = {"state": p.state, "encoder": p.encoder, "resolution": p.resolution, "tasks": list(p.tasks)}
     module = VideoDiffusionModule(
@@ -156,7 +157,7 @@ def fit_video(p: TrainParams, module: VideoDiffusionModule, dm, logger: MLFlowLo
     ckpt = ModelCheckpoint(dirpath=video_dir, filename="step{step:06d}", auto_insert_metric_name=False,
                            every_n_train_steps=p.checkpoint_every_n_steps, save_last=True, save_top_k=1, monitor=None,
                            enable_version_counter=False)  # a moved directory still overwrites its own last.ckpt
-    gifs = SampleGifs(dm.val_set, p.sample_every_n_steps, video_dir / "samples")
+    gifs = SampleGifs(dm.val_set, p.sample_every_n_steps, video_dir / "samples", sampler=p.sampler())
     trainer = L.Trainer(max_steps=p.max_steps, accelerator=p.accelerator, devices=_devices(p.devices),
                         strategy=p.strategy, num_nodes=p.num_nodes, precision=precision, logger=logger,
                         callbacks=[ckpt, gifs], val_check_interval=p.val_every_n_steps, check_val_every_n_epoch=None,
@@ -256,9 +257,11 @@ def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
     # the core premise on held-out objects
     heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True,
                                         state=p.state)
-    q = plan_quality(module, sr.net.eval() if p.sr_steps > 0 else None, heldout, heldout_full, seed=p.seed)
+    q = plan_quality(module, sr.net.eval() if p.sr_steps > 0 else None, heldout, heldout_full, seed=p.seed,
+                     **p.sampler())
     gif = write_sample_gif(module, [heldout[i] for i in range(len(heldout)) if heldout.success[i]
-                                    and heldout.state_idx[i] >= 0][:6], video_dir / "samples" / "heldout_final.gif")
+                                    and heldout.state_idx[i] >= 0][:6], video_dir / "samples" / "heldout_final.gif",
+                           **p.sampler())
     val = fit["val"]
     metrics = {
         "train/loss": fit["train/loss"],

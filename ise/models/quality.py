@@ -19,17 +19,18 @@ from ise.stats import mean_sem
 from ise.video import psnr, ssim
 
 
-def write_sample_gif(module, items: list[dict], path: Path, seed: int = 0) -> Path:
-    """One row per clip: its ground truth, the plan with its state embedding and with the null embedding (same noise)."""
+def write_sample_gif(module, items: list[dict], path: Path, seed: int = 0, **sampler) -> Path:
+    """One row per clip: its ground truth, the plan with its state embedding and with the null embedding (same
+    noise). ``sampler``: ``steps``, ``solver``, ``spacing`` of the module's ``sample``."""
     video = torch.stack([it["video"] for it in items])
     first = video[:, 0]
     task = torch.stack([it["task"] for it in items])
     state = torch.stack([it["state"] for it in items])
     ones = torch.ones(len(items), dtype=torch.bool)
     g = torch.Generator().manual_seed(seed)
-    cond = module.sample(first, task, state, ones, MODE_PLAN, generator=g)
+    cond = module.sample(first, task, state, ones, MODE_PLAN, generator=g, **sampler)
     g = torch.Generator().manual_seed(seed)
-    null = module.sample(first, task, None, None, MODE_PLAN, generator=g)
+    null = module.sample(first, task, None, None, MODE_PLAN, generator=g, **sampler)
     rows = []
     for parts in zip(video, torch.cat([first[:, None], cond], 1), torch.cat([first[:, None], null], 1)):
         rows.append(np.concatenate([to_uint8(p) for p in parts], axis=2))  # (T, H, 3W, 3)
@@ -41,12 +42,14 @@ def write_sample_gif(module, items: list[dict], path: Path, seed: int = 0) -> Pa
 
 
 @torch.no_grad()
-def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int = 16, seed: int = 0) -> dict:
+def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int = 16, seed: int = 0,
+                 **sampler) -> dict:
     """The core premise: plans conditioned on the object's canonical embedding vs the null embedding,
     against the object's ground-truth success video from the same start (held-out objects).
 
     One sample per object and condition, the same noise for both conditions. PSNR/SSIM at the
-    diffusion resolution (and PSNR at 128² after super-resolution when ``full`` is given).
+    diffusion resolution (and PSNR at 128² after super-resolution when ``full`` is given). ``sampler``:
+    ``steps``, ``solver``, ``spacing`` of the module's ``sample`` (default: its trained steps, DDIM).
     """
     idx = [i for i in range(len(clips)) if clips.success[i] and clips.state_idx[i] >= 0]
     seen, keep = set(), []
@@ -68,7 +71,7 @@ def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int =
         out = {}
         for name, st, mk in (("cond", state, ones), ("null", None, None)):
             g = torch.Generator().manual_seed(seed + s)
-            out[name] = module.sample(first, task, st, mk, MODE_PLAN, generator=g).clamp(-1, 1)
+            out[name] = module.sample(first, task, st, mk, MODE_PLAN, generator=g, **sampler).clamp(-1, 1)
             res[name] += psnr((out[name] + 1) / 2, (gt + 1) / 2).tolist()
             res[f"{name}_ssim"] += ssim((out[name] + 1) / 2, (gt + 1) / 2).tolist()
             if full is not None and upsampler is not None and full.shape[-2] == 4 * first.shape[-1]:

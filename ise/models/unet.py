@@ -54,6 +54,9 @@ class UNetConfig:
     (``ise.models.guide``; needs the ``pixels`` encoder and the ``pca`` state)."""
     guide_size: int = 16
     """Side of the pixels encoder's frames that the guide decodes to (``ise.encoders.pixels.GRID``)."""
+    conv: str = "3d"
+    """How the residual blocks convolve: ``3d`` (3×3×3) or ``2+1d`` (a 3×3 spatial convolution per frame,
+    then a 3-tap temporal one per pixel: :class:`SpaceTimeConv`, 12 of the 27 taps' work)."""
 
     @staticmethod
     def paper(state_dim: int = 6144, n_tasks: int = 5) -> "UNetConfig":
@@ -62,6 +65,7 @@ class UNetConfig:
 
 
 NETWORKS = ("unet3d", "frames2d")
+CONVS = ("3d", "2+1d")
 
 
 def make_network(cfg: UNetConfig) -> nn.Module:
@@ -90,17 +94,51 @@ def _norm(ch: int) -> nn.GroupNorm:
     return nn.GroupNorm(math.gcd(32, ch), ch)
 
 
-class ResBlock(nn.Module):
-    """GN → SiLU → conv3d, FiLM from the embedding (scale-shift norm), GN → SiLU → conv3d, + skip."""
+class SpaceTimeConv(nn.Module):
+    """A 3×3×3 convolution factorised into space and time (R(2+1)D, Tran et al. 2018, without the
+    nonlinearity between): a (1, 3, 3) convolution over each frame, then a (3, 1, 1) one over each
+    pixel's frames. 9 + 3 taps instead of 27; the temporal convolution starts as the identity, so the
+    block starts as a per-frame 2D convolution and learns its mixing over time."""
 
-    def __init__(self, ch_in: int, ch_out: int, emb_dim: int, dropout: float):
+    def __init__(self, ch_in: int, ch_out: int):
         super().__init__()
-        self.norm1, self.conv1 = _norm(ch_in), nn.Conv3d(ch_in, ch_out, 3, padding=1)
+        self.spatial = nn.Conv3d(ch_in, ch_out, (1, 3, 3), padding=(0, 1, 1))
+        self.temporal = nn.Conv3d(ch_out, ch_out, (3, 1, 1), padding=(1, 0, 0))
+        nn.init.zeros_(self.temporal.weight)
+        nn.init.zeros_(self.temporal.bias)
+        with torch.no_grad():
+            self.temporal.weight[:, :, 1, 0, 0].copy_(torch.eye(ch_out))
+
+    def zero_(self) -> None:
+        """Make the output zero (a residual branch's last layer) while both factors still get gradients."""
+        nn.init.zeros_(self.spatial.weight)
+        nn.init.zeros_(self.spatial.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.temporal(self.spatial(x))
+
+
+def _conv(ch_in: int, ch_out: int, conv: str) -> nn.Module:
+    if conv not in CONVS:
+        raise ValueError(f"unknown conv {conv!r}: choose one of {list(CONVS)}")
+    return nn.Conv3d(ch_in, ch_out, 3, padding=1) if conv == "3d" else SpaceTimeConv(ch_in, ch_out)
+
+
+class ResBlock(nn.Module):
+    """GN → SiLU → conv, FiLM from the embedding (scale-shift norm), GN → SiLU → conv, + skip. The convs
+    are 3×3×3 or factorised (``conv``, :class:`SpaceTimeConv`)."""
+
+    def __init__(self, ch_in: int, ch_out: int, emb_dim: int, dropout: float, conv: str = "3d"):
+        super().__init__()
+        self.norm1, self.conv1 = _norm(ch_in), _conv(ch_in, ch_out, conv)
         self.film = nn.Linear(emb_dim, 2 * ch_out)
-        self.norm2, self.conv2 = _norm(ch_out), nn.Conv3d(ch_out, ch_out, 3, padding=1)
+        self.norm2, self.conv2 = _norm(ch_out), _conv(ch_out, ch_out, conv)
         self.drop = nn.Dropout(dropout)
-        nn.init.zeros_(self.conv2.weight)
-        nn.init.zeros_(self.conv2.bias)
+        if conv == "3d":
+            nn.init.zeros_(self.conv2.weight)
+            nn.init.zeros_(self.conv2.bias)
+        else:
+            self.conv2.zero_()
         self.skip = nn.Conv3d(ch_in, ch_out, 1) if ch_in != ch_out else nn.Identity()
 
     def forward(self, x: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
@@ -184,7 +222,7 @@ class VideoUNet(nn.Module):
         skips, ch = [ch0], ch0
         for level, mult in enumerate(cfg.channel_mult):
             for _ in range(cfg.num_res_blocks):
-                blocks = [ResBlock(ch, ch0 * mult, emb_dim, cfg.dropout)]
+                blocks = [ResBlock(ch, ch0 * mult, emb_dim, cfg.dropout, cfg.conv)]
                 ch = ch0 * mult
                 if level in cfg.attention_levels:
                     blocks.append(SpatialAttention(ch, cfg.head_dim))
@@ -193,12 +231,12 @@ class VideoUNet(nn.Module):
             if level < len(cfg.channel_mult) - 1:
                 self.down.append(nn.ModuleList([nn.Conv3d(ch, ch, (1, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1))]))
                 skips.append(ch)
-        self.mid = nn.ModuleList([ResBlock(ch, ch, emb_dim, cfg.dropout), SpatialAttention(ch, cfg.head_dim),
-                                  ResBlock(ch, ch, emb_dim, cfg.dropout)])
+        self.mid = nn.ModuleList([ResBlock(ch, ch, emb_dim, cfg.dropout, cfg.conv), SpatialAttention(ch, cfg.head_dim),
+                                  ResBlock(ch, ch, emb_dim, cfg.dropout, cfg.conv)])
         self.up = nn.ModuleList()
         for level, mult in reversed(list(enumerate(cfg.channel_mult))):
             for i in range(cfg.num_res_blocks + 1):
-                blocks = [ResBlock(ch + skips.pop(), ch0 * mult, emb_dim, cfg.dropout)]
+                blocks = [ResBlock(ch + skips.pop(), ch0 * mult, emb_dim, cfg.dropout, cfg.conv)]
                 ch = ch0 * mult
                 if level in cfg.attention_levels:
                     blocks.append(SpatialAttention(ch, cfg.head_dim))
