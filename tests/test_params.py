@@ -222,3 +222,15 @@ def test_sampler_params_reach_the_planner_and_reject_a_solver_spacing_clash(tmp_
                            "guidance_steps": None}
     with pytest.raises(P.ParamsError, match=r"evaluate: solver dpmpp needs timestep_spacing: trailing"):
         P.load_section(write(tmp_path, "evaluate:\n  solver: dpmpp\n  timestep_spacing: leading\n"), "evaluate")
+
+
+def test_train_sampler_params_reach_its_plans_and_reject_a_solver_spacing_clash(tmp_path):
+    p = P.load_section(write(tmp_path, "train:\n  sampling_steps: 8\n"), "train")
+    assert p.sampler() == {"steps": 8, "solver": "dpmpp", "spacing": "trailing"}
+    with pytest.raises(P.ParamsError, match=r"train: .*solver dpmpp needs timestep_spacing: trailing"):
+        P.load_section(write(tmp_path, "train:\n  sampling_spacing: leading\n"), "train")
+    with pytest.raises(P.ParamsError, match=r"needs fewer steps than the 100 training timesteps"):
+        P.load_section(write(tmp_path, "train:\n  sampling_steps: 100\n"), "train")
+    p = P.load_section(write(tmp_path, "train:\n  sampling_solver: ddim\n  sampling_spacing: leading\n"
+                                       "  sampling_steps: 25\n"), "train")
+    assert p.sampler() == {"steps": 25, "solver": "ddim", "spacing": "leading"}

@@ -244,9 +244,14 @@ class VideoUNet(nn.Module):
                     blocks.append(nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"))
                     blocks.append(nn.Conv3d(ch, ch, (1, 3, 3), padding=(0, 1, 1)))
                 self.up.append(nn.ModuleList(blocks))
-        self.out = nn.Sequential(_norm(ch), nn.SiLU(), nn.Conv3d(ch, cfg.channels, 3, padding=1))
-        nn.init.zeros_(self.out[-1].weight)
-        nn.init.zeros_(self.out[-1].bias)
+        # the output convolution is factorised too under conv 2+1d (24 -> 3 channels: 5x cheaper, measured);
+        # the input one is not (12 -> 24: no faster factorised)
+        self.out = nn.Sequential(_norm(ch), nn.SiLU(), _conv(ch, cfg.channels, cfg.conv))
+        if cfg.conv == "3d":
+            nn.init.zeros_(self.out[-1].weight)
+            nn.init.zeros_(self.out[-1].bias)
+        else:
+            self.out[-1].zero_()
 
     def set_guide_basis(self, task: int, mean, components, scale: float) -> None:
         """See :meth:`ise.models.guide.StateGuide.set_basis`."""

@@ -302,3 +302,64 @@ def test_samplers_solve_the_probability_flow_of_gaussian_data():
         diff.sample(_gaussian_v(diff, sigma), shape, steps=8, solver="ddim", spacing="trailing")
     with pytest.raises(ValueError, match="fewer steps"):
         diff.sample(_gaussian_v(diff, sigma), shape, steps=100, solver="dpmpp", spacing="trailing")
+
+
+def test_factorised_conv_starts_as_a_per_frame_conv_and_learns_to_mix_time():
+    from ise.models.unet import ResBlock, SpaceTimeConv
+
+    torch.manual_seed(0)
+    conv = SpaceTimeConv(4, 6)
+    x = torch.randn(2, 4, 5, 8, 8)
+    # the temporal factor starts as the identity: the layer is the spatial conv alone, frame by frame
+    torch.testing.assert_close(conv(x), conv.spatial(x))
+    y = conv(x)
+    x2 = x.clone()
+    x2[:, :, 0] += 1.0
+    assert torch.equal(conv(x2)[:, :, 1:], y[:, :, 1:])  # no mixing over time yet
+    # one gradient step on a target that needs frame 0 at frame 1 gives the temporal factor a tap there
+    target = torch.roll(conv.spatial(x).detach(), 1, dims=2)
+    loss = ((conv(x) - target) ** 2).mean()
+    loss.backward()
+    assert float(conv.temporal.weight.grad[:, :, 0].abs().sum()) > 0
+    with torch.no_grad():
+        conv.temporal.weight -= 0.5 * conv.temporal.weight.grad
+    assert not torch.equal(conv(x2)[:, :, 1], conv(x)[:, :, 1])  # frame 1 now sees frame 0
+    # a residual branch's last conv starts at zero and still gets gradients on its spatial factor
+    blk = ResBlock(4, 4, 8, 0.0, conv="2+1d")
+    emb = torch.randn(2, 8)
+    assert torch.equal(blk(x, emb), x)
+    blk(x, emb).square().sum().backward()
+    assert float(blk.conv2.spatial.weight.grad.abs().sum()) > 0
+
+
+def test_factorised_network_has_fewer_weights_and_the_same_contract():
+    cfg3 = TINY
+    cfg21 = UNetConfig(**{**TINY.__dict__, "conv": "2+1d"})
+    torch.manual_seed(0)
+    n3, n21 = (_randomised(VideoUNet(c)) for c in (cfg3, cfg21))
+    x, first, task, state = _batch()
+    t = torch.tensor([3, 60])
+    out = n21(x, first, t, task, state, None, torch.tensor([MODE_PLAN, MODE_IDENTIFY]))
+    assert out.shape == x.shape and torch.isfinite(out).all()
+    assert sum(p.numel() for p in n21.parameters()) < sum(p.numel() for p in n3.parameters())
+    with pytest.raises(ValueError, match="unknown conv"):
+        VideoUNet(UNetConfig(**{**TINY.__dict__, "conv": "2d"}))
+
+
+def test_upsampler_conv_at_batch_one_is_conv3d_computed_in_2d():
+    from ise.models.upsampler import Conv3dAs2d
+
+    torch.manual_seed(0)
+    conv = Conv3dAs2d(5, 3, 3, padding=1)
+    ref = torch.nn.Conv3d(5, 3, 3, padding=1)
+    ref.load_state_dict(conv.state_dict())  # the same parameters and keys as a Conv3d
+    x = torch.randn(1, 5, 6, 9, 7, requires_grad=True)
+    y = conv(x)
+    torch.testing.assert_close(y, ref(x), atol=1e-5, rtol=1e-5)
+    y.square().sum().backward()
+    g = x.grad.clone()
+    x.grad = None
+    ref(x).square().sum().backward()
+    torch.testing.assert_close(g, x.grad, atol=1e-4, rtol=1e-4)
+    xb = torch.randn(2, 5, 6, 9, 7)
+    assert torch.equal(conv(xb), ref(xb))  # batches go to Conv3d itself
