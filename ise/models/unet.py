@@ -22,6 +22,7 @@ from einops import rearrange
 from torch import nn
 
 from ise.models import check_network_inputs
+from ise.models.conv import Conv3dAs2d, temporal_conv
 from ise.models.guide import StateGuide
 
 
@@ -102,7 +103,7 @@ class SpaceTimeConv(nn.Module):
 
     def __init__(self, ch_in: int, ch_out: int):
         super().__init__()
-        self.spatial = nn.Conv3d(ch_in, ch_out, (1, 3, 3), padding=(0, 1, 1))
+        self.spatial = Conv3dAs2d(ch_in, ch_out, (1, 3, 3), padding=(0, 1, 1))
         self.temporal = nn.Conv3d(ch_out, ch_out, (3, 1, 1), padding=(1, 0, 0))
         nn.init.zeros_(self.temporal.weight)
         nn.init.zeros_(self.temporal.bias)
@@ -115,13 +116,13 @@ class SpaceTimeConv(nn.Module):
         nn.init.zeros_(self.spatial.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.temporal(self.spatial(x))
+        return temporal_conv(self.spatial(x), self.temporal)
 
 
 def _conv(ch_in: int, ch_out: int, conv: str) -> nn.Module:
     if conv not in CONVS:
         raise ValueError(f"unknown conv {conv!r}: choose one of {list(CONVS)}")
-    return nn.Conv3d(ch_in, ch_out, 3, padding=1) if conv == "3d" else SpaceTimeConv(ch_in, ch_out)
+    return Conv3dAs2d(ch_in, ch_out, 3, padding=1) if conv == "3d" else SpaceTimeConv(ch_in, ch_out)
 
 
 class ResBlock(nn.Module):
@@ -217,7 +218,8 @@ class VideoUNet(nn.Module):
         # same time and the guide's first frame (where the embedding's scene started)
         self.guide = StateGuide(cfg.n_tasks, cfg.state_dim, cfg.frames + 1, cfg.guide_size, cfg.channels) \
             if cfg.guide else None
-        self.inp = nn.Conv3d((4 if cfg.guide else 2) * cfg.channels, ch0, 3, padding=1)
+        # Conv3dAs2d: Conv3d, but a single video (the planner's batch 1) as a 2D convolution (ise.models.conv)
+        self.inp = Conv3dAs2d((4 if cfg.guide else 2) * cfg.channels, ch0, 3, padding=1)
         self.down = nn.ModuleList()
         skips, ch = [ch0], ch0
         for level, mult in enumerate(cfg.channel_mult):
@@ -229,7 +231,7 @@ class VideoUNet(nn.Module):
                 self.down.append(nn.ModuleList(blocks))
                 skips.append(ch)
             if level < len(cfg.channel_mult) - 1:
-                self.down.append(nn.ModuleList([nn.Conv3d(ch, ch, (1, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1))]))
+                self.down.append(nn.ModuleList([Conv3dAs2d(ch, ch, (1, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1))]))
                 skips.append(ch)
         self.mid = nn.ModuleList([ResBlock(ch, ch, emb_dim, cfg.dropout, cfg.conv), SpatialAttention(ch, cfg.head_dim),
                                   ResBlock(ch, ch, emb_dim, cfg.dropout, cfg.conv)])
@@ -242,7 +244,7 @@ class VideoUNet(nn.Module):
                     blocks.append(SpatialAttention(ch, cfg.head_dim))
                 if level > 0 and i == cfg.num_res_blocks:
                     blocks.append(nn.Upsample(scale_factor=(1, 2, 2), mode="nearest"))
-                    blocks.append(nn.Conv3d(ch, ch, (1, 3, 3), padding=(0, 1, 1)))
+                    blocks.append(Conv3dAs2d(ch, ch, (1, 3, 3), padding=(0, 1, 1)))
                 self.up.append(nn.ModuleList(blocks))
         # the output convolution is factorised too under conv 2+1d (24 -> 3 channels: 5x cheaper, measured);
         # the input one is not (12 -> 24: no faster factorised)

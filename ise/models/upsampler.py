@@ -14,31 +14,12 @@ import torch.nn.functional as F
 from einops import rearrange
 from torch import nn
 
-
-class Conv3dAs2d(nn.Conv3d):
-    """A 3×3×3 Conv3d (padding 1) that computes a single video (batch 1) as one 2D convolution over its
-    frames, each with its neighbours' channels stacked: the same weights, state-dict keys and result
-    (to float rounding, tested); batches of 2 or more go to Conv3d itself.
-
-    With the upsampler's few channels (16 → 4 at 128²) oneDNN's Conv3d is pathologically slow at batch 1
-    on an AVX2 CPU (one thread, 8 frames: the 8 → 4 layer at 128² 0.25 s, the 16 → 8 one at 64² 0.14 s,
-    against 0.09 / 0.015 s this way), while at batch 2 it is fast (0.048 / 0.024 s; this way 0.126 /
-    0.034 s). The planner upsamples one plan for avdc and every first attempt, two for ours."""
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        b, c, t, h, w = x.shape
-        if b > 1:
-            return super().forward(x)
-        kt = self.kernel_size[0]
-        xp = F.pad(x, (0, 0, 0, 0, 1, 1))
-        stacked = torch.cat([xp[:, :, i : i + t] for i in range(kt)], dim=1)  # (b, kt·c, t, h, w), tap-major
-        stacked = stacked.transpose(1, 2).reshape(b * t, kt * c, h, w)
-        weight = self.weight.transpose(1, 2).reshape(self.out_channels, kt * c, *self.kernel_size[1:])
-        y = F.conv2d(stacked, weight, self.bias, padding=self.padding[1:])
-        return y.reshape(b, t, self.out_channels, h, w).transpose(1, 2)
+from ise.models.conv import Conv3dAs2d
 
 
 def _conv(ch_in: int, ch_out: int) -> Conv3dAs2d:
+    # a Conv3d that runs a single plan (the planner's n = 1) as a 2D convolution: with these few channels
+    # oneDNN's batch-1 Conv3d is 3-9x slower on AVX2 (ise.models.conv)
     return Conv3dAs2d(ch_in, ch_out, 3, padding=1)
 
 

@@ -346,20 +346,24 @@ def test_factorised_network_has_fewer_weights_and_the_same_contract():
         VideoUNet(UNetConfig(**{**TINY.__dict__, "conv": "2d"}))
 
 
-def test_upsampler_conv_at_batch_one_is_conv3d_computed_in_2d():
-    from ise.models.upsampler import Conv3dAs2d
+def test_batch_one_convolutions_are_conv3d_computed_in_2d():
+    from ise.models.conv import Conv3dAs2d, temporal_conv
 
     torch.manual_seed(0)
-    conv = Conv3dAs2d(5, 3, 3, padding=1)
-    ref = torch.nn.Conv3d(5, 3, 3, padding=1)
-    ref.load_state_dict(conv.state_dict())  # the same parameters and keys as a Conv3d
-    x = torch.randn(1, 5, 6, 9, 7, requires_grad=True)
-    y = conv(x)
-    torch.testing.assert_close(y, ref(x), atol=1e-5, rtol=1e-5)
-    y.square().sum().backward()
-    g = x.grad.clone()
-    x.grad = None
-    ref(x).square().sum().backward()
-    torch.testing.assert_close(g, x.grad, atol=1e-4, rtol=1e-4)
-    xb = torch.randn(2, 5, 6, 9, 7)
-    assert torch.equal(conv(xb), ref(xb))  # batches go to Conv3d itself
+    for kernel, stride, padding in [(3, 1, 1), ((1, 3, 3), (1, 2, 2), (0, 1, 1)), ((1, 3, 3), 1, (0, 1, 1))]:
+        conv = Conv3dAs2d(5, 3, kernel, stride=stride, padding=padding)
+        ref = torch.nn.Conv3d(5, 3, kernel, stride=stride, padding=padding)
+        ref.load_state_dict(conv.state_dict())  # the same parameters and keys as a Conv3d
+        x = torch.randn(1, 5, 6, 9, 7, requires_grad=True)
+        y = conv(x)
+        torch.testing.assert_close(y, ref(x), atol=1e-5, rtol=1e-5)
+        y.square().sum().backward()
+        g = x.grad.clone()
+        x.grad = None
+        ref(x).square().sum().backward()
+        torch.testing.assert_close(g, x.grad, atol=1e-4, rtol=1e-4)
+        xb = torch.randn(2, 5, 6, 9, 7)
+        assert torch.equal(conv(xb), ref(xb))  # batches go to Conv3d itself
+    tconv = torch.nn.Conv3d(5, 4, (3, 1, 1), padding=(1, 0, 0))
+    x = torch.randn(2, 5, 6, 9, 7)
+    torch.testing.assert_close(temporal_conv(x, tconv), tconv(x), atol=1e-5, rtol=1e-5)
