@@ -208,7 +208,7 @@ class TrainParams(SectionModel):
 
     preset: Literal["default", "paper"] = "default"
     """`default`: a 1.7M-parameter 3-level U-Net with factorised (2+1)-D convolutions, base 24, batch 8,
-    2000 steps (≤ 30 min on a 2-core AVX2 CPU); `paper`: 3×3×3 convolutions, base 128, mult (1, 2, 3, 4),
+    2000 steps (the train stage ≈ 31 min, fp32, on a 2-core AVX2 CPU); `paper`: 3×3×3 convolutions, base 128, mult (1, 2, 3, 4),
     2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""

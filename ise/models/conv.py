@@ -5,7 +5,7 @@ oneDNN's Conv3d is pathologically slow at batch 1 on an AVX2 CPU: measured on on
 upsampler's 8 → 4-channel 3×3×3 layer at 128² 0.25 s against 0.09 s. Batch 1 is what the planner runs
 for one plan (avdc, every first attempt) and for refinement. :class:`Conv3dAs2d` computes a single video
 as one 2D convolution over its frames (each with its temporal neighbours' channels stacked) and leaves
-batches to Conv3d. :func:`temporal_conv` computes a (k, 1, 1) convolution as a (k, 1) 2D one over
+batches to Conv3d. :class:`TemporalConv` computes a (k, 1, 1) convolution as a (k, 1) 2D one over
 (t, h·w), 2× faster than Conv3d in training too (24 channels at 32², batch 8, forward + backward).
 """
 
@@ -36,8 +36,11 @@ class Conv3dAs2d(nn.Conv3d):
         return y.transpose(0, 1)[None]
 
 
-def temporal_conv(x: torch.Tensor, conv: nn.Conv3d) -> torch.Tensor:
-    """``conv(x)`` for a (k, 1, 1) Conv3d with stride 1, computed as a (k, 1) Conv2d over (t, h·w)."""
-    b, c, t, h, w = x.shape
-    y = F.conv2d(x.reshape(b, c, t, h * w), conv.weight[..., 0], conv.bias, padding=(conv.padding[0], 0))
-    return y.reshape(b, conv.out_channels, y.shape[2], h, w)
+class TemporalConv(nn.Conv3d):
+    """A (k, 1, 1) Conv3d (stride 1) computed as a (k, 1) Conv2d over (t, h·w): the same parameters and
+    state-dict keys, the same result to float rounding (tested)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, _, t, h, w = x.shape
+        y = F.conv2d(x.reshape(b, -1, t, h * w), self.weight[..., 0], self.bias, padding=(self.padding[0], 0))
+        return y.reshape(b, self.out_channels, y.shape[2], h, w)

@@ -22,7 +22,7 @@ from einops import rearrange
 from torch import nn
 
 from ise.models import check_network_inputs
-from ise.models.conv import Conv3dAs2d, temporal_conv
+from ise.models.conv import Conv3dAs2d, TemporalConv
 from ise.models.guide import StateGuide
 
 
@@ -104,7 +104,7 @@ class SpaceTimeConv(nn.Module):
     def __init__(self, ch_in: int, ch_out: int):
         super().__init__()
         self.spatial = Conv3dAs2d(ch_in, ch_out, (1, 3, 3), padding=(0, 1, 1))
-        self.temporal = nn.Conv3d(ch_out, ch_out, (3, 1, 1), padding=(1, 0, 0))
+        self.temporal = TemporalConv(ch_out, ch_out, (3, 1, 1), padding=(1, 0, 0))
         nn.init.zeros_(self.temporal.weight)
         nn.init.zeros_(self.temporal.bias)
         with torch.no_grad():
@@ -116,13 +116,22 @@ class SpaceTimeConv(nn.Module):
         nn.init.zeros_(self.spatial.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return temporal_conv(self.spatial(x), self.temporal)
+        return self.temporal(self.spatial(x))
 
 
 def _conv(ch_in: int, ch_out: int, conv: str) -> nn.Module:
     if conv not in CONVS:
         raise ValueError(f"unknown conv {conv!r}: choose one of {list(CONVS)}")
     return Conv3dAs2d(ch_in, ch_out, 3, padding=1) if conv == "3d" else SpaceTimeConv(ch_in, ch_out)
+
+
+def _zero_output(conv: nn.Module) -> None:
+    """Zero a residual branch's (or the network's) last convolution, 3-D or factorised."""
+    if isinstance(conv, SpaceTimeConv):
+        conv.zero_()
+    else:
+        nn.init.zeros_(conv.weight)
+        nn.init.zeros_(conv.bias)
 
 
 class ResBlock(nn.Module):
@@ -135,11 +144,7 @@ class ResBlock(nn.Module):
         self.film = nn.Linear(emb_dim, 2 * ch_out)
         self.norm2, self.conv2 = _norm(ch_out), _conv(ch_out, ch_out, conv)
         self.drop = nn.Dropout(dropout)
-        if conv == "3d":
-            nn.init.zeros_(self.conv2.weight)
-            nn.init.zeros_(self.conv2.bias)
-        else:
-            self.conv2.zero_()
+        _zero_output(self.conv2)
         self.skip = nn.Conv3d(ch_in, ch_out, 1) if ch_in != ch_out else nn.Identity()
 
     def forward(self, x: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
@@ -249,11 +254,7 @@ class VideoUNet(nn.Module):
         # the output convolution is factorised too under conv 2+1d (24 -> 3 channels: 5x cheaper, measured);
         # the input one is not (12 -> 24: no faster factorised)
         self.out = nn.Sequential(_norm(ch), nn.SiLU(), _conv(ch, cfg.channels, cfg.conv))
-        if cfg.conv == "3d":
-            nn.init.zeros_(self.out[-1].weight)
-            nn.init.zeros_(self.out[-1].bias)
-        else:
-            self.out[-1].zero_()
+        _zero_output(self.out[-1])
 
     def set_guide_basis(self, task: int, mean, components, scale: float) -> None:
         """See :meth:`ise.models.guide.StateGuide.set_basis`."""

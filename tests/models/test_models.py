@@ -347,7 +347,7 @@ def test_factorised_network_has_fewer_weights_and_the_same_contract():
 
 
 def test_batch_one_convolutions_are_conv3d_computed_in_2d():
-    from ise.models.conv import Conv3dAs2d, temporal_conv
+    from ise.models.conv import Conv3dAs2d, TemporalConv
 
     torch.manual_seed(0)
     for kernel, stride, padding in [(3, 1, 1), ((1, 3, 3), (1, 2, 2), (0, 1, 1)), ((1, 3, 3), 1, (0, 1, 1))]:
@@ -364,6 +364,8 @@ def test_batch_one_convolutions_are_conv3d_computed_in_2d():
         torch.testing.assert_close(g, x.grad, atol=1e-4, rtol=1e-4)
         xb = torch.randn(2, 5, 6, 9, 7)
         assert torch.equal(conv(xb), ref(xb))  # batches go to Conv3d itself
-    tconv = torch.nn.Conv3d(5, 4, (3, 1, 1), padding=(1, 0, 0))
+    tconv = TemporalConv(5, 4, (3, 1, 1), padding=(1, 0, 0))
+    ref = torch.nn.Conv3d(5, 4, (3, 1, 1), padding=(1, 0, 0))
+    ref.load_state_dict(tconv.state_dict())
     x = torch.randn(2, 5, 6, 9, 7)
-    torch.testing.assert_close(temporal_conv(x, tconv), tconv(x), atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(tconv(x), ref(x), atol=1e-5, rtol=1e-5)
