@@ -6,7 +6,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 
 # Headless MuJoCo rendering through EGL (software llvmpipe when there is no GPU). The library never
-# sets this itself (STYLE rule 9); the entry points do.
+# sets this itself (design §S rule 9); the entry points do.
 export MUJOCO_GL := egl
 
 VENV := .venv
@@ -24,7 +24,7 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro test bench clean
+.PHONY: help venv check-egl repro test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
@@ -32,6 +32,7 @@ help:
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
 	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
 	@echo "make bench      run the benchmarks (writes reports/bench/*.json)"
+	@echo "make ui         serve the MLflow store on http://127.0.0.1:5000 (prints each experiment's runs-list URL)"
 	@echo "make clean      remove Python caches (keeps .venv, data/, mlflow.db)"
 
 venv: $(STAMP)
@@ -73,6 +74,12 @@ test: venv check-egl
 bench: venv check-egl
 	$(VENV_PATH) "$(VPY)" benchmarks/envs.py --out reports/bench/envs.json
 	$(VENV_PATH) "$(VPY)" benchmarks/model.py --out reports/bench/model.json
+
+# MLflow 3 opens an experiment on its GenAI overview unless the URL asks for the runs list
+# (?workflowType=machine_learning): `python -m ise.tracking` prints those URLs first.
+ui: venv
+	"$(VPY)" -m ise.tracking
+	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false "$(VENV)/bin/mlflow" ui --backend-store-uri sqlite:///mlflow.db --default-artifact-root ./mlartifacts --workers 1
 
 clean:
 	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -print0 | xargs -0 rm -rf

@@ -1,4 +1,4 @@
-# The ISE pipeline (SPEC §1). Each stage is a thin script in stages/ named after it; paths come in
+# The ISE pipeline (design §1). Each stage is a thin script in stages/ named after it; paths come in
 # through `cmd`, `deps` list the script and every ise/ file it can execute (imports followed
 # transitively, function-level ones included, and the package data beside them), and `params` every
 # section it loads (tests/test_dvc.py checks both).
@@ -173,6 +173,7 @@ stages:
   evaluate:
     cmd: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --state data/eval --out reports/eval
     deps:
+      - ise/deps.py
       - ise/distances.py
       - ise/stats.py
       - stages/evaluate.py

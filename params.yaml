@@ -2,10 +2,8 @@
 # section). Unknown keys and bad values are rejected when a stage loads its section.
 # Override for an experiment without editing:  dvc exp run -S calibrate.n_seeds=80
 
-envs:
-  image_size: 128       # side of the square rendered frames, px (32..512)
-  frame_stride: 4       # keep every k-th env step's frame in recorded rollouts
-  max_steps: 500        # horizon of one attempt, env steps
+envs:                   # read by collect only: the other stages render 128² (the upsampler's output size)
+  image_size: 128       # side of the square frames of the collected videos, px (32..512)
 
 calibrate:
   n_seeds: 100          # evaluation seeds per task and swept setting
@@ -49,7 +47,7 @@ encode:
   mlflow_experiment: encode
 
 train:
-  preset: default       # default ((2+1)-D convs, base 24, batch 8, 2000 steps: <= 30 min on 2 AVX2 cores) | paper (SPEC 4: base 128, batch 128, 12k steps)
+  preset: default       # default ((2+1)-D convs, base 24, batch 8, 2000 steps: <= 30 min on 2 AVX2 cores) | paper (design §4: base 128, batch 128, 12k steps)
   encoder: pixels       # whose canonical embeddings condition the model
   resolution: 32        # diffusion resolution (upsampled to 128 by the super-resolution model)
   base_channels: null   # null: the preset's value
@@ -81,7 +79,7 @@ train:
   sampling_spacing: trailing  # leading | trailing (dpmpp needs trailing)
   min_snr_gamma: 5.0
   snr_floor: 1.0        # floor of the x0-space loss weight (1: high-noise steps weighted ~1 instead of ~SNR)
-  guidance_scale: 1.0   # classifier-free guidance over the embedding; 0 = off (the paper's)
+  guidance_scale: 2.0   # classifier-free guidance over the embedding (w of v_null + (1+w)(v - v_null)); 0 = off (the paper's); 2 chosen from {1, 2, 3} by the conditioning measurement
   precision: auto       # auto: bf16 on GPU / AMX CPUs, else fp32
   accelerator: auto
   devices: auto
@@ -112,9 +110,11 @@ action:
   ransac_iters: 100
   translation_prior: 20.0  # lambda of the rigid fit's translation prior (px per m)
   seed: 0
+
+action_bench:           # benchmarks/action.py only (the Action Module on ground-truth videos; --fit refits ise/action/calibration.json): no stage hashes it
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
-  max_per_task: 240     # measurement: videos per task and split group (train fit / val+test report)
-  degrade_size: 32      # measurement: frames down to 32^2 and back, the generator's resolution
+  max_per_task: 240     # videos per task and split group (train fit / val+test report)
+  degrade_size: 32      # frames down to 32^2 and back, the generator's resolution
 
 conditioning:
   n_objects: 40         # objects per task, each on a fresh layout with a θ of the training objects
@@ -141,7 +141,7 @@ baselines:
   mlflow_experiment: baselines
 
 evaluate:
-  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql]  # SPEC §2 (also: attract)
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql]  # design §2 (also: attract)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
   n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant

@@ -3,9 +3,9 @@
 Usage: python benchmarks/action.py --params params.yaml --raw data/raw --out reports/action/decoding.json \
            [--fit] [--calibration ise/action/calibration.json] [--max-per-task N] [--tasks T ...]
 
-Per task, on dataset videos (at most `action.max_per_task` successes and as many failures per split
+Per task, on dataset videos (at most `action_bench.max_per_task` successes and as many failures per split
 group, drawn at random: `train` and `heldout` = val + test), for the native 128² frames and for frames
-degraded to the generator's resolution (`action.degrade_size`², area-downsampled, bicubic back up):
+degraded to the generator's resolution (`action_bench.degrade_size`², area-downsampled, bicubic back up):
 decoding error against the guess that produced each video (continuous: mean absolute error, share
 within the calibration tolerance of `reports/calibration/summary.json`, and within ±4 mm for the brick;
 discrete: exact match), the end-to-end success of executing the guess decoded from each *success*
@@ -49,7 +49,7 @@ def degrade(plan: np.ndarray, size: int) -> np.ndarray:
                                 interpolation=cv2.INTER_CUBIC) for f in plan])
 
 
-def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance):
+def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance, degrade_size: int = 32):
     """Features → (fit) → decoded guesses, errors and end-to-end success for one task's rows."""
     frames = load_frames(rows, raw)
     # the real scene at the dataset's resolution: its depth and masks must match the videos' frames
@@ -64,7 +64,7 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
         plan = frames[row.key][subsample_indices(len(frames[row.key]), 8)]
         for res in RESOLUTIONS:
             t0 = time.perf_counter()
-            f, _ = extract_features(task, plan if res == "native" else degrade(plan, params.degrade_size),
+            f, _ = extract_features(task, plan if res == "native" else degrade(plan, degrade_size),
                                     obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
                                     goal=goal, params=params)
             feats[res].append(f)
@@ -130,21 +130,22 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--calibration", default=str(CALIBRATION_PATH))
     parser.add_argument("--calibration-summary", default="reports/calibration/summary.json")
     parser.add_argument("--fit", action="store_true", help="fit the calibration on the train videos first")
-    parser.add_argument("--max-per-task", type=int, default=None, help="override action.max_per_task")
+    parser.add_argument("--max-per-task", type=int, default=None, help="override action_bench.max_per_task")
     parser.add_argument("--tasks", nargs="+", default=None, choices=TASKS,
-                        help="override action.tasks; the other tasks keep their entries in --out and --calibration")
+                        help="override action_bench.tasks; the other tasks keep their entries in --out and --calibration")
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     p = load_section(args.params, "action")
-    cap = p.max_per_task if args.max_per_task is None else args.max_per_task
+    bench = load_section(args.params, "action_bench")
+    cap = bench.max_per_task if args.max_per_task is None else args.max_per_task
     log.info("params: %s (max_per_task %d, fit %s)", p.model_dump(), cap, args.fit)
     cv2.setNumThreads(1)  # small crops: threads cost more than they give, and the CPU is shared
     tolerances = json.loads(Path(args.calibration_summary).read_text())
     index = read_index(Path(args.raw) / "index.parquet")
     rng = np.random.default_rng(p.seed)
     report, calibration = {}, {}
-    for task in args.tasks or p.tasks:
+    for task in args.tasks or bench.tasks:
         rows = index[index["task"] == task]
         if rows.empty:
             raise ValueError(f"task {task} has no episodes in {args.raw}/index.parquet: collect it first")
@@ -156,7 +157,8 @@ def main(argv: list[str] | None = None) -> None:
         sel = pd.concat(parts).sort_index().reset_index(drop=True)
         t0 = time.perf_counter()
         r, calib = measure_task(task, sel, Path(args.raw), p, (sel["split"] == "train").to_numpy(),
-                                args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0)
+                                args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0,
+                                bench.degrade_size)
         r["tolerance"] = tolerances.get(task, {}).get("tolerance")
         r["n_train_videos"], r["seconds_total"] = int((sel["split"] == "train").sum()), round(time.perf_counter() - t0, 1)
         report[task], calibration[task] = r, calib

@@ -3,7 +3,7 @@
 Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json
 
 Step time is measured with the scripted correct-guess policy running (physics + policy), frame time
-as RGB renders of the same states (the SPEC §3 fast recipe); depth and segmentation are reported too.
+as RGB renders of the same states (the design §3 fast recipe); depth and segmentation are reported too.
 The machine is shared and noisy: medians over repeats, not a timed test.
 """
 

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 log = logging.getLogger("evaluate_speed")
-COMPONENTS = ("retrieve", "refine", "ddim", "upsample", "reject", "action", "execute")
+COMPONENTS = ("retrieve", "refine", "sampler", "upsample", "reject", "action", "execute")
 
 
 def old_run_trial(ctx, v, p, seed: int, hidden, record: bool = False) -> dict:

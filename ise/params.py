@@ -3,7 +3,7 @@
 The field docstrings below are the documentation of `params.yaml` (pydantic keeps each as the field's
 `description`, `use_attribute_docstrings`). Stages load their section with
 `load_section(path, "calibrate")`; the library below them receives the model and never reads YAML
-(STYLE rule 3). `dvc exp run -S calibrate.n_seeds=80` edits `params.yaml` itself, so overrides go
+(design §S rule 3). `dvc exp run -S calibrate.n_seeds=80` edits `params.yaml` itself, so overrides go
 through the same validation.
 
 Validation happens at load time and reports every problem of a section at once, each naming the dotted
@@ -40,6 +40,7 @@ from ise.constants import TASKS, Task
 
 __all__ = [
     "SECTIONS",
+    "ActionBenchParams",
     "ActionParams",
     "CalibrateParams",
     "BaselinesParams",
@@ -51,6 +52,7 @@ __all__ = [
     "TrainParams",
     "EnvsParams",
     "ParamsError",
+    "default",
     "field_docs",
     "load_params",
     "load_section",
@@ -97,14 +99,12 @@ class SectionModel(BaseModel):
 
 @section("envs")
 class EnvsParams(SectionModel):
-    """Simulation and rendering settings shared by every stage that runs the Meta-World tasks."""
+    """How the collect stage renders the experience data. Read by `collect` only: every other stage
+    builds its envs at 128², the size the upsampler turns the 32² plans into (docs/design.md §3), and the
+    horizon is the suite's 500 steps (`ise.envs.make_env`)."""
 
     image_size: int = Field(128, ge=32, le=512)
-    """Side of the square rendered RGB frames, in pixels."""
-    frame_stride: int = Field(4, ge=1)
-    """Keep every k-th environment step's frame in recorded rollouts (1 = every step)."""
-    max_steps: int = Field(500, ge=1)
-    """Horizon of one attempt, in environment steps (SPEC §3: 500)."""
+    """Side of the square frames the collected videos are rendered at, in pixels."""
 
 
 @section("calibrate")
@@ -137,7 +137,7 @@ class CalibrateParams(SectionModel):
 
 @section("collect")
 class CollectParams(SectionModel):
-    """Scripted data collection into `data/raw/<task>/*.tar` and `data/raw/index.parquet` (SPEC §3)."""
+    """Scripted data collection into `data/raw/<task>/*.tar` and `data/raw/index.parquet` (design §3)."""
 
     preset: Literal["default", "paper", "paper28"] = "default"
     """Layouts × θ values × failures per task (`ise/data/collect.py` PRESETS): `paper` is the paper's
@@ -184,7 +184,7 @@ class EncodeParams(SectionModel):
     allow_download: bool = False
     """Let transformers download missing weights (needs internet); off: only local files are used."""
     n_frames: int = Field(8, ge=2)
-    """F: frames uniformly subsampled from each video, first and last included (SPEC §2: 8)."""
+    """F: frames uniformly subsampled from each video, first and last included (design §2: 8)."""
     pca_dim: int = Field(32, ge=1)
     """PCA dimension per task (the paper: 32), fitted on the training videos."""
     batch_size: int = Field(64, ge=1)
@@ -203,7 +203,7 @@ class EncodeParams(SectionModel):
 
 @section("train")
 class TrainParams(SectionModel):
-    """The shared planner / identification video diffusion model and its upsampler (SPEC §4), trained
+    """The shared planner / identification video diffusion model and its upsampler (design §4), trained
     with Lightning into `data/models/`. Size fields left `null` take the preset's value."""
 
     preset: Literal["default", "paper"] = "default"
@@ -213,7 +213,7 @@ class TrainParams(SectionModel):
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""
     resolution: int = Field(32, ge=8)
-    """Diffusion resolution (SPEC §4: 32²; the upsampler brings plans to 128²)."""
+    """Diffusion resolution (design §4: 32²; the upsampler brings plans to 128²)."""
     base_channels: int | None = Field(None, ge=4)
     """U-Net base channels (preset: 24 / 128)."""
     conv: Literal["3d", "2+1d"] | None = None
@@ -228,13 +228,13 @@ class TrainParams(SectionModel):
     """Levels (0 = full resolution) with spatial attention (preset: [2] / [1, 2, 3])."""
     state_skip: bool = False
     """Add a zero-initialised linear projection of the state embedding straight to the timestep
-    embedding, beside the pooled task/state/mode tokens of SPEC §4 (false: the pooled path only, as
+    embedding, beside the pooled task/state/mode tokens of design §4 (false: the pooled path only, as
     the default model was trained). Fine-tuned for 300 steps onto the default model it did not make
     plans depend on the embedding (the old `benchmarks/conditioning.py`); kept for larger budgets."""
     state_lr_mult: float = Field(1.0, ge=0.0)
     """Learning-rate multiplier of the state embedding's projections (the skip and the state token)."""
     network: Literal["unet3d", "frames2d"] | None = "unet3d"
-    """`unet3d`: the 3D U-Net of SPEC §4 (3×3×3 convolutions, pooled task/state/mode tokens);
+    """`unet3d`: the 3D U-Net of design §4 (3×3×3 convolutions, pooled task/state/mode tokens);
     `frames2d`: a 2D U-Net over the 8 frames stacked on channels with the embedding added straight to
     the timestep embedding (`ise/models/frames2d.py`). null: the preset's."""
     time_shift: Literal["default", "scale_shift"] = "default"
@@ -295,14 +295,17 @@ class TrainParams(SectionModel):
     snr_floor: float = Field(1.0, ge=0.0)
     """Floor φ of the x0-space loss weight, max(min(SNR, γ), φ): φ = 1 gives the high-noise steps, where
     a plan's coarse layout is decided, the weight 1/(SNR + 1) instead of min-SNR's ≈ SNR (0 = off)."""
-    guidance_scale: float = Field(1.0, ge=0.0)
-    """Classifier-free guidance over the state embedding; 0 = off (the paper's default)."""
+    guidance_scale: float = Field(2.0, ge=0.0)
+    """Classifier-free guidance over the state embedding, w in v_null + (1 + w)(v_cond − v_null); 0 = off
+    (the paper's default). 2: chosen from w ∈ {1, 2, 3} by the conditioning measurement on its own scene
+    seeds (disjoint from Table 1's), docs/results.md."""
     precision: Literal["auto", "bf16-mixed", "32-true", "16-mixed"] = "auto"
     """`auto`: bf16 autocast on GPUs and on CPUs with AMX-BF16, fp32 elsewhere."""
     accelerator: str = "auto"
     """Lightning accelerator (`auto`, `cpu`, `gpu`)."""
-    devices: str = "auto"
-    """Lightning devices (`auto`, a count such as `8`, or a list such as `0,1`)."""
+    devices: int | str = "auto"
+    """Lightning devices: `auto`, a count (`2`, `8`; `-S train.devices=8` works) or a list of device
+    indices as a string (`"0,1"`)."""
     strategy: str = "auto"
     """Lightning strategy (`auto`, `ddp`, ...)."""
     num_nodes: int = Field(1, ge=1)
@@ -329,6 +332,16 @@ class TrainParams(SectionModel):
     """MLflow experiment of the training run."""
 
     @model_validator(mode="after")
+    def _devices_ok(self):
+        d = self.devices
+        ok = (d >= 1 or d == -1) if isinstance(d, int) else (
+            d == "auto" or all(x.strip().isdigit() for x in d.split(",")))
+        if not ok:
+            raise ValueError(f"train.devices: {d!r} is not `auto`, a count >= 1 (or -1: all) or a list such as "
+                             "\"0,1\"")
+        return self
+
+    @model_validator(mode="after")
     def _sampler_ok(self):
         problem = sampler_problem(self.sampling_solver, self.sampling_spacing, self.sampling_steps,
                                   self.num_timesteps)
@@ -343,7 +356,7 @@ class TrainParams(SectionModel):
 
 @section("action")
 class ActionParams(SectionModel):
-    """Action Module (SPEC §2 step 3): plan video → tracked body → 3D subgoals → the task's policy
+    """Action Module (design §2 step 3): plan video → tracked body → 3D subgoals → the task's policy
     parameter (`ise/action/`), and its measurement on ground-truth videos (`reports/action/decoding.json`)."""
 
     flow: Literal["dis", "farneback"] = "dis"
@@ -376,14 +389,21 @@ class ActionParams(SectionModel):
     small bodies towards the least motion."""
     seed: int = Field(0, ge=0)
     """Seed of the point sampling and RANSAC (decoding is deterministic given it)."""
+
+
+@section("action_bench")
+class ActionBenchParams(SectionModel):
+    """The Action Module's measurement on ground-truth videos (`benchmarks/action.py`, which also refits
+    `ise/action/calibration.json` with `--fit`). No stage loads this section, so editing it reruns nothing."""
+
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
-    """Tasks measured by `benchmarks/action.py`."""
+    """Tasks measured."""
     max_per_task: int = Field(240, ge=1)
-    """Measurement: at most this many dataset videos per task and split group (fit: train; report:
-    val + test), drawn at random; tasks with fewer use all."""
+    """At most this many dataset videos per task and split group (fit: train; report: val + test), drawn
+    at random; tasks with fewer use all."""
     degrade_size: int = Field(32, ge=8)
-    """Measurement: side the ground-truth frames are downsampled to (area) and upsampled back from
-    (bicubic), to mimic the video generator's resolution."""
+    """Side the ground-truth frames are downsampled to (area) and upsampled back from (bicubic), to
+    mimic the video generator's resolution."""
 
 
 @section("conditioning")
@@ -486,18 +506,18 @@ def sampler_problem(solver: str, spacing: str, steps: int | None = None,
 
 
 VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS)
-Variant = Literal[VARIANTS]  # the method variants of SPEC §2 (Literal of a tuple = Literal of its items)
+Variant = Literal[VARIANTS]  # the method variants of design §2 (Literal of a tuple = Literal of its items)
 
 
 @section("evaluate")
 class EvaluateParams(SectionModel):
-    """Closed-loop replanning (SPEC §2) per method variant and task: `reports/eval/<variant>/<task>.json`,
+    """Closed-loop replanning (design §2) per method variant and task: `reports/eval/<variant>/<task>.json`,
     an MLflow parent run per (variant, task) with a child run per trial."""
 
     variants: list[Variant] = Field(
         default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql"],
         min_length=1)
-    """Method variants (SPEC §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
+    """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
     and the baselines bc, cql (their policy picks each guess: trained by the baselines stage)."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated."""
@@ -619,6 +639,17 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 raise ParamsError(f"duplicate key {key!r} at line {key_node.start_mark.line + 1}")
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+def default(name: str, key: str) -> Any:
+    """The default of ``name.key`` as its params model declares it: the one place a default is written,
+    which the library's own keyword defaults (``VideoDiffusionModule``, ``make_datamodule``) read, so that
+    a model built in a notebook is the one the pipeline trains."""
+    try:
+        field = SECTIONS[name].model_fields[key]
+    except KeyError:
+        raise KeyError(f"no params field {name}.{key}") from None
+    return field.get_default(call_default_factory=True)
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

@@ -1,6 +1,6 @@
 """MLflow helpers: where the store lives, one context manager per run, flat metric logging.
 
-Default store (SPEC §7): sqlite `mlflow.db` at the repo root, artifacts under `mlartifacts/<experiment>`
+Default store (design §7): sqlite `mlflow.db` at the repo root, artifacts under `mlartifacts/<experiment>`
 beside it; `$MLFLOW_TRACKING_URI` overrides the store. mlflow is imported inside the functions, so that
 `import ise.tracking` stays cheap.
 
@@ -14,6 +14,7 @@ import dataclasses
 import logging
 import math
 import os
+import signal
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -25,6 +26,11 @@ from ise.constants import DVC_FILE, MLFLOW_ARTIFACTS_DIR, MLFLOW_DB, MLFLOW_URI_
 __all__ = [
     "EXPERIMENT_KIND",
     "EXPERIMENT_KIND_TAG",
+    "Interrupted",
+    "UI_URL",
+    "end_killed",
+    "runs_url",
+    "stop_on_sigterm",
     "artifact_location",
     "ensure_experiment",
     "flatten",
@@ -40,6 +46,44 @@ EXPERIMENT_KIND_TAG = "mlflow.experimentKind"
 EXPERIMENT_KIND = "custom_model_development"
 """Tag of every experiment the pipeline creates. MLflow 3's UI opens an experiment without it on its
 GenAI overview ("send your first trace"); with it, on the runs list, which is what these experiments hold."""
+
+
+UI_URL = "http://127.0.0.1:5000"
+"""Where `make ui` (`mlflow ui`) serves the store."""
+
+
+def runs_url(experiment_id: str, ui: str = UI_URL) -> str:
+    """The URL of an experiment's runs list. MLflow 3's UI opens an experiment on its GenAI overview in a
+    fresh browser unless the URL names the classic view (``workflowType=machine_learning``)."""
+    return f"{ui}/#/experiments/{experiment_id}?workflowType=machine_learning"
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM raised as an exception in the main thread (as Ctrl-C raises KeyboardInterrupt), so that a
+    stage's cleanup runs: its MLflow runs end KILLED instead of staying RUNNING."""
+
+
+def stop_on_sigterm() -> None:
+    """Make SIGTERM (what `kill`, DVC on Ctrl-C and job schedulers send) raise :class:`Interrupted`.
+    Every stage calls it first; Lightning composes its own SIGTERM handler with this one."""
+
+    def _raise(signum, frame):
+        raise Interrupted(f"stopped by signal {signum}")
+
+    signal.signal(signal.SIGTERM, _raise)
+
+
+def end_killed(run_ids, uri: str | None = None) -> None:
+    """Mark these MLflow runs KILLED (a stage stopped by a signal or Ctrl-C); errors while doing so are logged,
+    not raised, so that the interrupt itself propagates."""
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=tracking_uri() if uri is None else uri)
+    for run_id in run_ids:
+        try:
+            client.set_terminated(run_id, "KILLED")
+        except Exception as err:  # noqa: BLE001 - the interrupt matters more than the bookkeeping
+            log.warning("could not mark MLflow run %s KILLED: %s", run_id, err)
 
 
 def repo_root(start: str | Path | None = None) -> Path:
@@ -151,18 +195,28 @@ def start_run(
         tags: run tags.
 
     Yields:
-        The `mlflow.ActiveRun`; the run ends (FAILED if the block raised) when the block exits.
+        The `mlflow.ActiveRun`; the run ends when the block exits: FINISHED, FAILED if the block raised,
+        KILLED if it was interrupted (Ctrl-C, or SIGTERM after :func:`stop_on_sigterm`).
     """
     import mlflow
 
     uri = tracking_uri()
     mlflow.set_tracking_uri(uri)
-    mlflow.set_experiment(experiment_id=ensure_experiment(experiment, uri))
-    with mlflow.start_run(run_name=run_name, tags=dict(tags) if tags else None) as run:
-        if params:
-            mlflow.log_params(flatten(params, sep="."))
-        log.info("MLflow run %s (%s) in experiment %r at %s", run.info.run_id, run_name, experiment, uri)
-        yield run
+    exp_id = ensure_experiment(experiment, uri)
+    mlflow.set_experiment(experiment_id=exp_id)
+    run_id = None
+    try:
+        with mlflow.start_run(run_name=run_name, tags=dict(tags) if tags else None) as run:
+            run_id = run.info.run_id
+            if params:
+                mlflow.log_params(flatten(params, sep="."))
+            log.info("MLflow run %s (%s) in experiment %r at %s; runs: %s", run_id, run_name, experiment, uri,
+                     runs_url(exp_id))
+            yield run
+    except KeyboardInterrupt:
+        if run_id is not None:
+            end_killed([run_id], uri)
+        raise
 
 
 def log_metrics_flat(metrics: Mapping[str, Any], step: int | None = None, prefix: str = "") -> dict[str, float]:
@@ -201,3 +255,20 @@ def _is_numpy_number(value: Any) -> bool:
     # Avoid importing numpy: numpy scalars expose .item() and a numeric dtype kind.
     kind = getattr(getattr(value, "dtype", None), "kind", None)
     return kind in ("b", "i", "u", "f") and getattr(value, "shape", None) == ()
+
+
+def main() -> None:
+    """`python -m ise.tracking`: each experiment of the store with its run count and its runs-list URL."""
+    from mlflow.tracking import MlflowClient
+
+    _quiet_mlflow_logs()
+    uri = tracking_uri()
+    client = MlflowClient(tracking_uri=uri)
+    print(f"MLflow store {uri}; serve it with `make ui`, then open:")
+    for exp in client.search_experiments():
+        n = len(client.search_runs([exp.experiment_id], max_results=1000))
+        print(f"  {exp.name:<16} {n:>5} runs  {runs_url(exp.experiment_id)}")
+
+
+if __name__ == "__main__":
+    main()

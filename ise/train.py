@@ -19,16 +19,18 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
+from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from mlflow.exceptions import MlflowException
 
 from ise.constants import TASKS
 from ise.data.datamodule import ClipSet, load_clips, make_datamodule, resize_video, to_model
 from ise.data.embeddings import load_embeddings, pca_basis
+from ise.models.checkpoint import CKPT_FILE, load_module, read_checkpoint
 from ise.models.module import UpsamplerModule, VideoDiffusionModule
 from ise.models.precision import resolve_precision
 from ise.models.quality import plan_quality, write_sample_gif
 from ise.params import TrainParams
-from ise.tracking import artifact_location, ensure_experiment, tracking_uri
+from ise.tracking import artifact_location, end_killed, ensure_experiment, tracking_uri
 
 log = logging.getLogger(__name__)
 
@@ -56,17 +58,18 @@ class SampleGifs(L.Callback):
 
     def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx):
         step = trainer.global_step
-        if self.batch and step % self.every == 0 and step > 0:
+        if self.batch and step % self.every == 0 and step > 0 and trainer.is_global_zero:
             path = write_sample_gif(module, self.batch, self.out_dir / f"samples_step{step:06d}.gif", **self.sampler)
             exp = getattr(trainer.logger, "experiment", None)
             if exp is not None and hasattr(trainer.logger, "run_id"):
                 exp.log_artifact(trainer.logger.run_id, str(path), "samples")
 
 
-def _devices(text: str):
-    if text == "auto":
-        return "auto"
-    return [int(x) for x in text.split(",")] if "," in text else int(text)
+def _devices(devices: int | str):
+    """``train.devices`` as Lightning takes it: "auto", a count, or a list of indices from "0,1"."""
+    if isinstance(devices, int) or devices == "auto":
+        return devices
+    return [int(x) for x in devices.split(",")] if "," in devices else int(devices)
 
 
 def data_fingerprint(raw: Path, emb_dir: Path, tasks: list[str]) -> dict[str, str]:
@@ -87,7 +90,7 @@ def _set_aside_if_incompatible(p: TrainParams, video_dir: Path, data: dict[str, 
     ``data`` (:func:`data_fingerprint`); else move it aside (not delete) and train afresh."""
     saved, saved_data = video_dir / "params.json", video_dir / "data.json"
     now = {k: v for k, v in json.loads(json.dumps(p.model_dump())).items() if k not in RESUMABLE}
-    if video_dir.exists() and (video_dir / "last.ckpt").exists():
+    if video_dir.exists() and (video_dir / CKPT_FILE).exists():
         old = json.loads(saved.read_text()) if saved.exists() else None
         old = ({**ADDED_LATER, **{k: v for k, v in old.items() if k not in RESUMABLE}} if old is not None
                else None)
@@ -101,7 +104,7 @@ def _set_aside_if_incompatible(p: TrainParams, video_dir: Path, data: dict[str, 
                 n += 1
             dest = video_dir.with_name(f"{video_dir.name}.prev-{n}")
             log.warning("%s changed since %s was written: moved it to %s and training from scratch in a new "
-                        "MLflow run", ", ".join(changed), video_dir / "last.ckpt", dest)
+                        "MLflow run", ", ".join(changed), video_dir / CKPT_FILE, dest)
             video_dir.rename(dest)
     video_dir.mkdir(parents=True, exist_ok=True)
     saved.write_text(json.dumps(p.model_dump(), indent=1, sort_keys=True) + "\n")
@@ -131,13 +134,21 @@ def video_module(p: TrainParams, state_dim: int, emb_dir: Path) -> VideoDiffusio
     return module
 
 
+def run_name(p: TrainParams) -> str:
+    """The train run's MLflow name: what was trained, e.g. `train default: unet3d 2+1d base 24, batch 8, 2000 steps`."""
+    return (f"train {p.preset}: {p.network} {p.conv} base {p.base_channels}, batch {p.batch_size}, "
+            f"{p.max_steps} steps")
+
+
 def mlflow_logger(p: TrainParams, run_file: Path, n_params: int, precision: str) -> MLFlowLogger:
     """The Lightning MLflow logger of the run in ``run_file`` (a new run when there is none), params logged."""
     uri = tracking_uri()
     ensure_experiment(p.mlflow_experiment, uri)  # created with the pipeline's experiment tags; the logger finds it
     run_id = run_file.read_text().strip() if run_file.exists() else None
-    logger = MLFlowLogger(experiment_name=p.mlflow_experiment, tracking_uri=uri, run_id=run_id,
+    logger = MLFlowLogger(experiment_name=p.mlflow_experiment, tracking_uri=uri, run_id=run_id, run_name=run_name(p),
                           artifact_location=artifact_location(p.mlflow_experiment, uri), log_model=False)
+    if rank_zero_only.rank != 0:  # a DDP worker process: rank 0 owns the run (its id is in run_file)
+        return logger
     run_file.parent.mkdir(parents=True, exist_ok=True)
     run_file.write_text(logger.run_id + "\n")
     try:
@@ -163,12 +174,12 @@ def fit_video(p: TrainParams, module: VideoDiffusionModule, dm, logger: MLFlowLo
                         callbacks=[ckpt, gifs], val_check_interval=p.val_every_n_steps, check_val_every_n_epoch=None,
                         gradient_clip_val=1.0, log_every_n_steps=10, enable_model_summary=False,
                         num_sanity_val_steps=0)
-    last = video_dir / "last.ckpt"
+    last = video_dir / CKPT_FILE
     resume = last if last.exists() else None
     if resume:
         log.info("resuming from %s (MLflow run %s)", resume, logger.run_id)
     t0 = time.perf_counter()
-    start_step = torch.load(resume, map_location="cpu", weights_only=False)["global_step"] if resume else 0
+    start_step = read_checkpoint(resume)["global_step"] if resume else 0  # a corrupt one: named, with its fix
     trainer.fit(module, datamodule=dm, ckpt_path=resume)
     fit_seconds = time.perf_counter() - t0
     steps_done = trainer.global_step - start_step
@@ -176,7 +187,7 @@ def fit_video(p: TrainParams, module: VideoDiffusionModule, dm, logger: MLFlowLo
     val = trainer.validate(module, datamodule=dm, verbose=False)[0]
     train_loss = float(np.mean(module.recent_losses)) if module.recent_losses else None  # last 50 steps
     fit_file = video_dir / "fit_stats.json"
-    if steps_done > 0:
+    if steps_done > 0 and trainer.is_global_zero:
         fit_file.write_text(json.dumps({"train/loss": train_loss, "samples_per_s": samples_per_s,
                                         "fit_seconds": round(fit_seconds, 1), "steps": trainer.global_step}) + "\n")
     elif fit_file.exists():
@@ -186,7 +197,7 @@ def fit_video(p: TrainParams, module: VideoDiffusionModule, dm, logger: MLFlowLo
             log.info("training had already finished at step %d: train/loss and samples/s are the fit's (%s)",
                      trainer.global_step, fit_file)
     return {"val": val, "steps": trainer.global_step, "train/loss": train_loss, "samples_per_s": samples_per_s,
-            "fit_seconds": fit_seconds}
+            "fit_seconds": fit_seconds, "rank": trainer.global_rank}
 
 
 def upsampler_precision(precision: str, accelerator: str) -> str:
@@ -207,11 +218,11 @@ def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precis
                                           "tasks", "encoder")}
     setting["data"] = data
     sr_file = sr_dir / "params.json"
-    if p.sr_steps > 0 and (sr_dir / "last.ckpt").exists() and sr_file.exists() \
+    if p.sr_steps > 0 and (sr_dir / CKPT_FILE).exists() and sr_file.exists() \
             and json.loads(sr_file.read_text()).get("setting") == json.loads(json.dumps(setting)):
         # already trained with these params: keep its weights (the evaluation may have used them)
-        log.info("upsampler already trained with these params: reusing %s", sr_dir / "last.ckpt")
-        return (UpsamplerModule.load_from_checkpoint(sr_dir / "last.ckpt", map_location="cpu"),
+        log.info("upsampler already trained with these params: reusing %s", sr_dir / CKPT_FILE)
+        return (load_module(UpsamplerModule, sr_dir / CKPT_FILE),
                 json.loads(sr_file.read_text())["sr_loss"])
     if p.sr_steps <= 0:
         return sr, None
@@ -228,7 +239,7 @@ def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precis
     trainer.fit(sr, torch.utils.data.DataLoader(data, batch_size=p.sr_batch_size, shuffle=True, generator=gen))
     sr_loss = float(trainer.callback_metrics.get("sr/loss", float("nan")))
     sr_dir.mkdir(parents=True, exist_ok=True)
-    trainer.save_checkpoint(sr_dir / "last.ckpt")
+    trainer.save_checkpoint(sr_dir / CKPT_FILE)
     sr_file.write_text(json.dumps({"setting": setting, "sr_loss": sr_loss}, sort_keys=True) + "\n")
     return sr, sr_loss
 
@@ -251,7 +262,18 @@ def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
     log.info("video model: %.2fM parameters, precision %s, %d train / %d val clips", n_params / 1e6, precision,
              len(dm.train_set), len(dm.val_set))
     logger = mlflow_logger(p, video_dir / "mlflow_run_id", n_params, precision)
+    try:
+        return _fit_and_measure(p, raw, emb_dir, video_dir, sr_dir, precision, data, module, dm, logger, n_params)
+    except (KeyboardInterrupt, SystemExit):  # Lightning turns an interrupt into sys.exit(1) after its cleanup
+        if rank_zero_only.rank == 0 and logger.run_id is not None:
+            end_killed([logger.run_id])
+        raise
+
+
+def _fit_and_measure(p, raw, emb_dir, video_dir, sr_dir, precision, data, module, dm, logger, n_params):
     fit = fit_video(p, module, dm, logger, video_dir, precision)
+    if fit["rank"] != 0:  # DDP: the other processes stop after the fit; rank 0 measures and writes
+        return None
     sr, sr_loss = fit_upsampler(p, raw, emb_dir, sr_dir, precision, data)
 
     # the core premise on held-out objects

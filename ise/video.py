@@ -1,4 +1,4 @@
-"""Video quality of plans against ground truth (SPEC §5): PSNR and SSIM.
+"""Video quality of plans against ground truth (design §5): PSNR and SSIM.
 
 Both on frames in [0, 1]: PSNR = 10·log10(1 / MSE); SSIM with an 11×11 Gaussian window (σ = 1.5),
 K1 = 0.01, K2 = 0.03 (Wang et al. 2004), averaged over channels, pixels and frames. LPIPS, CLIP- and

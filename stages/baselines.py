@@ -21,6 +21,7 @@ from pathlib import Path
 
 from ise.baselines.train import train_all
 from ise.params import load_section
+from ise.tracking import stop_on_sigterm
 
 log = logging.getLogger("baselines")
 
@@ -34,6 +35,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--metrics", default="reports/baselines/metrics.json")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = load_section(args.params, "baselines")
     n_frames = load_section(args.params, "encode").n_frames  # F of the video features in the embeddings
     log.info("params: %s (encode.n_frames %d)", p.model_dump(), n_frames)

@@ -1,4 +1,4 @@
-"""DVC stage `calibrate`: sweep the scripted policies' guesses on every task (SPEC §3, §7).
+"""DVC stage `calibrate`: sweep the scripted policies' guesses on every task (design §3, §7).
 
 Usage: python stages/calibrate.py --params params.yaml --out reports/calibration
 
@@ -20,7 +20,7 @@ from ise.envs import brick_table, calibration
 from ise.envs.spec import get_spec
 from ise.params import ParamsError, load_section
 from ise.plots import brick_grid, success_vs_error
-from ise.tracking import log_metrics_flat, start_run
+from ise.tracking import log_metrics_flat, start_run, stop_on_sigterm
 
 log = logging.getLogger("calibrate")
 
@@ -32,6 +32,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering in this process and its workers
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = load_section(args.params, "calibrate")
     log.info("params: %s", p.model_dump())
     missing = [t for t in p.tasks if get_spec(t).continuous and t not in p.max_error]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ise.eval.conditioning import CONDITIONS, measure
 from ise.params import load_section
-from ise.tracking import log_metrics_flat, start_run
+from ise.tracking import log_metrics_flat, start_run, stop_on_sigterm
 
 log = logging.getLogger("conditioning")
 
@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = load_section(args.params, "conditioning")
     action = load_section(args.params, "action")
     weights = load_section(args.params, "encode").weights

@@ -25,7 +25,7 @@ from ise.encoders import make_encoder, subsample_indices
 from ise.envs.spec import get_spec
 from ise.eval.metrics import retrieval_quality
 from ise.params import load_section
-from ise.tracking import log_metrics_flat, start_run
+from ise.tracking import log_metrics_flat, start_run, stop_on_sigterm
 
 log = logging.getLogger("encode")
 
@@ -38,6 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--report", default="reports/encode/retrieval.json")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = load_section(args.params, "encode")
     log.info("params: %s", p.model_dump())
     encoder = make_encoder(p.encoder, weights=p.weights, device=p.device, batch_size=p.batch_size,

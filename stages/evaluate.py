@@ -1,4 +1,4 @@
-"""DVC stage `evaluate`: closed-loop replanning trials per method variant and task (SPEC §2, §5).
+"""DVC stage `evaluate`: closed-loop replanning trials per method variant and task (design §2, §5).
 
 Usage: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings \
            --raw data/raw --baselines data/baselines --state data/eval --out reports/eval
@@ -9,11 +9,12 @@ to first success) and `reports/eval/summary.json`; logs an
 MLflow parent run per (variant, task) with a child run per trial (GIFs for the first trials). Finished
 trials are kept in `data/eval/<setting hash>/` (persist): an interrupted run resumes after the last
 finished trial, and runs with other params (ablations) keep their own trials. The setting hashed
-covers the evaluate and action params, the model and upsampler, the action calibration and the
-source of the packages that turn a scene and a plan into a result (a changed decoder reruns the
-trials). The bc / cql variants (policies from `data/baselines`, no video model) keep theirs apart,
-keyed by M, the seeds, the policies and their code (`ise/baselines`, `ise/envs`), so retraining a
-baseline does not rerun the video variants' trials or the other way round.
+covers the evaluate and action params, the model and upsampler, the action calibration and every
+file a trial can execute (``ise.deps.code_sha1``: the import walk that checks dvc.yaml's deps, so
+an edit anywhere on that path reruns the trials). The bc / cql variants (policies from
+`data/baselines`, no video model) keep theirs apart, keyed by M, the seeds, the policies and the
+code a policy trial executes, so retraining a baseline does not rerun the video variants' trials or
+the other way round.
 `evaluate.backend: ray` runs the trials as Ray tasks with the same results.
 """
 
@@ -28,8 +29,11 @@ import time
 from pathlib import Path
 
 from ise.baselines.train import MODEL_FILE
+from ise.constants import CKPT_FILE
+from ise.deps import ROOT, code_sha1
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS, load_section
+from ise.tracking import stop_on_sigterm
 
 log = logging.getLogger("evaluate")
 
@@ -46,6 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = load_section(args.params, "evaluate")
     action = load_section(args.params, "action")
     weights = load_section(args.params, "encode").weights
@@ -57,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     summaries = {}
     if plans:
-        state = _state_dir(Path(args.state), _video_setting(p, action, Path(args.models)))
+        state = _state_dir(Path(args.state), _video_setting(p, action, Path(args.models), weights))
         summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, paths, state, Path(args.out)))
     if policies:
         state = _state_dir(Path(args.state), _policy_setting(p, policies, Path(args.baselines)))
@@ -71,46 +76,47 @@ def main(argv: list[str] | None = None) -> None:
     log.info("wrote %s", Path(args.out) / "summary.json")
 
 
-def _video_setting(p, action, models: Path) -> dict:
-    """What changes the video variants' results: trials are kept per hash of it."""
+def _video_setting(p, action, models: Path, weights: str | None = None) -> dict:
+    """What changes the video variants' results: trials are kept per hash of it. ``weights``: the
+    encode stage's weights (DINOv2's decide which plans are rejected with `reject_kernel: dinov2`)."""
     setting = {k: v for k, v in p.model_dump().items() if k not in ("variants", "tasks", "workers", "gif_trials",
                                                                      "n_trials", "n_trials_by_variant", "backend",
                                                                      "ray_address", "mlflow_experiment")}
     setting["action"] = action.model_dump()
-    if p.reject_kernel == "dinov2":  # its weights decide which plans are rejected (absent for l2: same hash)
+    if p.reject_kernel == "dinov2":  # absent for l2, so that an l2 setting's hash does not depend on it
         setting["reject_weights"] = weights
-    ckpt = models / "video" / "last.ckpt"
-    if not ckpt.exists():
-        raise SystemExit(f"video model {ckpt} is missing: run `dvc repro train`")
-    setting["model_sha1"] = hashlib.sha1(ckpt.read_bytes()).hexdigest()  # a retrained model starts afresh
-    sr_ckpt = models / "upsampler" / "last.ckpt"
-    if p.upsample and sr_ckpt.exists():
-        setting["upsampler_sha1"] = hashlib.sha1(sr_ckpt.read_bytes()).hexdigest()
+    setting["model_sha1"] = _file_sha1(models / "video" / CKPT_FILE)  # a retrained model starts afresh
+    if p.upsample:
+        setting["upsampler_sha1"] = _file_sha1(models / "upsampler" / CKPT_FILE)
     from ise.action import CALIBRATION_PATH
 
     setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
-    # the code that turns a scene and a plan into a result: a changed decoder must not reuse old trials
-    setting["code_sha1"] = _code_sha1("action", "planning", "models", "envs", "encoders", "data")
+    # every file a video trial can execute (the import walk dvc.yaml's deps are checked with): an edit on
+    # that path, ise/distances.py included, must not reuse old trials
+    setting["code_sha1"] = code_sha1(VIDEO_TRIAL_CODE)
     return setting
 
 
-def _code_sha1(*packages: str, root: Path | None = None) -> str:
-    """sha1 over the source and data files (.py, .json, .xml) of these subpackages of ``root`` (`ise`)."""
-    root = Path(__file__).resolve().parents[1] / "ise" if root is None else Path(root)
-    h = hashlib.sha1()
-    for pkg in packages:
-        for f in sorted((root / pkg).rglob("*")):
-            if f.suffix in (".py", ".json", ".xml") and "__pycache__" not in f.parts:
-                h.update(str(f.relative_to(root)).encode())
-                h.update(f.read_bytes())
-    return h.hexdigest()
+VIDEO_TRIAL_CODE = ("ise/eval/evaluate.py",)
+"""Where the video variants' trials start (the walk from it reaches the planner, retrieval, rejection,
+the action module, the envs and the baselines' policy trial that shares the module)."""
+POLICY_TRIAL_CODE = ("ise/baselines/policy.py",)
+"""Where a bc / cql trial starts (ise/eval/evaluate.py only dispatches it: its own file is added)."""
+
+
+def _file_sha1(path: Path) -> str:
+    if not path.exists():
+        raise SystemExit(f"{path} is missing: run `dvc repro train`")
+    return hashlib.sha1(path.read_bytes()).hexdigest()
 
 
 def _policy_setting(p, policies: list[str], baselines: Path) -> dict:
-    """What changes the bc / cql results: M, the trial seeds and the trained policies (a retrained one
-    starts afresh; the video model, the action module and the planning params play no part)."""
+    """What changes the bc / cql results: M, the trial seeds, the trained policies (a retrained one
+    starts afresh) and the code a policy trial executes; the video model, the action module and the
+    planning params play no part."""
     setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {},
-               "code_sha1": _code_sha1("baselines", "envs")}
+               "code_sha1": code_sha1(POLICY_TRIAL_CODE),
+               "dispatch_sha1": hashlib.sha1((ROOT / "ise/eval/evaluate.py").read_bytes()).hexdigest()}
     for algo in policies:
         for task in p.tasks:
             model = baselines / algo / task / MODEL_FILE

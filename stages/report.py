@@ -1,4 +1,4 @@
-"""DVC stage `report`: regenerate the paper's tables beside ours (SPEC §6, §7).
+"""DVC stage `report`: regenerate the paper's tables beside ours (design §6, §7).
 
 Usage: python stages/report.py --params params.yaml --eval reports/eval \
            --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json \
@@ -22,7 +22,7 @@ import json
 import logging
 from pathlib import Path
 
-from ise.eval import report
+from ise.eval import figures, report, tables
 from ise.params import load_section
 
 log = logging.getLogger("report")
@@ -54,17 +54,17 @@ def main(argv: list[str] | None = None) -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "main.md").write_text(report.main_markdown(summary))
-    (out / "main.tex").write_text(report.main_latex(summary))
-    (out / "runtime.md").write_text(report.runtime_markdown(summary))
-    report.plot_success_within_k(summary, out / "success_within_k.png")
+    (out / "main.md").write_text(tables.main_markdown(summary))
+    (out / "main.tex").write_text(tables.main_latex(summary))
+    (out / "runtime.md").write_text(tables.runtime_markdown(summary))
+    figures.plot_success_within_k(summary, out / "success_within_k.png")
     (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
     cond_path = Path(args.conditioning)
     if cond_path.exists():
-        (out / "conditioning.md").write_text(report.conditioning_markdown(json.loads(cond_path.read_text())))
+        (out / "conditioning.md").write_text(tables.conditioning_markdown(json.loads(cond_path.read_text())))
     else:
         log.warning("%s not found: no conditioning table (run `dvc repro conditioning`)", cond_path)
-    print(report.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
+    print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
     log.info("all (normalised): %s", {v: r["all_normalised"] for v, r in summary["table1"].items()})
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
 

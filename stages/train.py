@@ -19,6 +19,7 @@ from pathlib import Path
 from ise.models.presets import resolve_train_params
 from ise.params import load_section
 from ise.train import train_all
+from ise.tracking import stop_on_sigterm
 
 log = logging.getLogger("train")
 
@@ -32,10 +33,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--metrics", default="reports/train/metrics.json")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
     p = resolve_train_params(load_section(args.params, "train"))
     log.info("params (preset resolved): %s", p.model_dump())
     t0 = time.perf_counter()
     metrics = train_all(p, Path(args.raw), Path(args.embeddings) / p.encoder, Path(args.out))
+    if metrics is None:  # a DDP worker process (rank > 0): rank 0 writes the metrics
+        return
     metrics["stage_seconds"] = round(time.perf_counter() - t0, 1)
     Path(args.metrics).parent.mkdir(parents=True, exist_ok=True)
     Path(args.metrics).write_text(json.dumps(metrics, indent=1, sort_keys=True) + "\n")

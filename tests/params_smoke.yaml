@@ -3,8 +3,6 @@
 
 envs:
   image_size: 64
-  frame_stride: 4
-  max_steps: 500
 
 calibrate:
   n_seeds: 2
@@ -59,7 +57,7 @@ train:
   state_lr_mult: 10.0
   network: unet3d
   time_shift: default
-  guide: true           # the default levers (SPEC §4 additions): guide video, x0 weight floor, CFG
+  guide: true           # the default levers (design §4 additions): guide video, x0 weight floor, CFG
   p_cross: 0.5
   cross_nearest: 1
   batch_size: 4
@@ -107,6 +105,8 @@ action:
   ransac_iters: 50
   translation_prior: 20.0
   seed: 0
+
+action_bench:
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   max_per_task: 2
   degrade_size: 32
@@ -114,7 +114,7 @@ action:
 conditioning:
   n_objects: 2
   seed_start: 300000
-  upsample: true
+  upsample: false       # the smoke model is 16² (its upsampler makes 64², the scenes are 128²): bicubic
   guidance_scale: null
   cross: nearest
   workers: 1
@@ -151,7 +151,7 @@ evaluate:
   refine_lr: 1.0e-3
   refine_batch: 1
   reject_kernel: l2
-  upsample: true
+  upsample: false       # as conditioning: the 16² smoke model has no 128² upsampler
   workers: 2
   backend: local
   ray_address: null

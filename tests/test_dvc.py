@@ -9,77 +9,14 @@ does not declare leaves `dvc repro` thinking nothing changed.
 from __future__ import annotations
 
 import ast
-import tomllib
 from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from ise.deps import imported_modules, reachable_files
+
+ROOT = Path(__file__).resolve().parents[1]  # the import walk: ise/deps.py
 LOADERS = {"load_section", "load_params"}
-
-
-def _module_file(name: str) -> Path | None:
-    """The file that executes when module `name` is imported (`a/b.py` or `a/b/__init__.py`)."""
-    base = ROOT.joinpath(*name.split("."))
-    for path in (base.with_suffix(".py"), base / "__init__.py"):
-        if path.is_file():
-            return path
-    return None
-
-
-def _package_of(path: Path) -> str:
-    """The package a file's relative imports start from (`ise.data` for ise/data/shards.py)."""
-    if not path.is_relative_to(ROOT):
-        return ""
-    parts = path.relative_to(ROOT).with_suffix("").parts
-    return ".".join(parts[:-1])  # for `pkg/__init__.py` that is `pkg` itself
-
-
-def _imported_modules(path: Path, package: str) -> set[str]:
-    """Every `ise` module an `import` or `from … import` anywhere in `path` (functions included) may
-    load, with the parent packages that Python executes first; relative imports resolved from `package`."""
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            names.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, *([base] if base else [])])
-            names.add(base)
-            names.update(f"{base}.{a.name}" for a in node.names)  # `from pkg import submodule`
-    out = set()
-    for name in names:
-        parts = name.split(".")
-        out.update(".".join(parts[: i + 1]) for i in range(len(parts)))
-    return {n for n in out if n == "ise" or n.startswith("ise.")}
-
-
-def _package_data() -> dict[Path, list[Path]]:
-    """Data files shipped beside the code (pyproject's package-data), by package directory: a module
-    of that package may read them at run time (`ise/envs/xml/*.xml`, `ise/action/calibration.json`)."""
-    table = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
-    out = {}
-    for package, globs in table.items():
-        folder = ROOT.joinpath(*package.split("."))
-        out[folder] = sorted(f for g in globs for f in folder.glob(g) if f.is_file())
-    return out
-
-
-def reachable_files(script: Path) -> set[Path]:
-    """The script, every `ise` file reachable from it through imports, and the package data of
-    every package it reaches."""
-    seen, todo = {script}, [script]
-    while todo:
-        path = todo.pop()
-        for name in _imported_modules(path, _package_of(path)):
-            path = _module_file(name)
-            if path is not None and path not in seen:
-                seen.add(path)
-                todo.append(path)
-    data = _package_data()
-    return seen | {f for p in seen for f in data.get(p.parent, [])}
 
 
 def _sections_loaded(path: Path) -> set[str]:
@@ -174,5 +111,42 @@ def test_the_walk_follows_function_level_and_relative_imports(tmp_path):
     got = {p.relative_to(ROOT).as_posix() for p in reachable_files(script) if p != script}
     assert {"ise/__init__.py", "ise/data/__init__.py", "ise/data/shards.py"} <= got
     script.write_text("from . import shards\nfrom ..envs.spec import get_spec\nfrom .. import constants\n")
-    assert _imported_modules(script, "ise.data") == {"ise", "ise.data", "ise.data.shards", "ise.envs",
+    assert imported_modules(script, "ise.data") == {"ise", "ise.data", "ise.data.shards", "ise.envs",
                                                      "ise.envs.spec", "ise.envs.spec.get_spec", "ise.constants"}
+
+
+def _names_read(path: Path) -> set[str]:
+    """Attribute names a file reads (``p.tau``) and string constants it holds (``getattr(p, "sr_steps")``,
+    a tuple of key names)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Attribute):
+            out.add(node.attr)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            out.add(node.value)
+    return out
+
+
+def test_every_params_key_is_read_by_a_stage_that_loads_its_section():
+    # params.yaml holds no key that nothing reads: each field of a section is read (as an attribute or by
+    # name) somewhere in the code of a stage that loads that section; sections no stage loads are the
+    # benchmarks' (action_bench), read by their benchmark script
+    from ise.params import SECTIONS
+
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    readers: dict[str, set[Path]] = {}
+    for name in _stages():
+        files = reachable_files(ROOT / f"stages/{name}.py")
+        loaded = set().union(*(_sections_loaded(f) for f in files if f.suffix == ".py" and f.name != "params.py"))
+        for section in loaded:
+            readers.setdefault(section, set()).update(f for f in files if f.suffix == ".py")
+    readers.setdefault("action_bench", set()).add(ROOT / "benchmarks" / "action.py")
+    unread = []
+    for section, keys in params.items():
+        assert section in SECTIONS, f"params.yaml section {section!r} has no schema in ise/params.py"
+        assert section in readers, f"params.yaml section {section!r} is loaded by no stage (nor a benchmark)"
+        names = set().union(*(_names_read(f) for f in readers[section] if f != ROOT / "ise" / "params.py"))
+        # ise/params.py's own methods (sampler(), trials_of()) read fields for the stages that call them
+        names |= _names_read(ROOT / "ise" / "params.py") if section in ("train", "evaluate") else set()
+        unread += [f"{section}.{k}" for k in keys if k not in names]
+    assert not unread, f"params.yaml keys that no stage loading their section reads: {unread}"

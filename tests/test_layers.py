@@ -158,7 +158,7 @@ def test_imports_sit_at_the_top_unless_they_defer_a_heavy_dependency():
     assert not lazy, "\n".join(lazy)
 
 
-@pytest.mark.parametrize("module", ["ise", "ise.envs", "ise.encoders", "ise.params", "ise.tracking", "ise.eval.report",
+@pytest.mark.parametrize("module", ["ise", "ise.envs", "ise.encoders", "ise.params", "ise.tracking", "ise.eval.report", "ise.eval.tables", "ise.deps",
                                     "ise.eval.metrics", "ise.distances", "ise.stats"])
 def test_cheap_modules_stay_cheap(module):
     assert not _heavy_at_import()[module], f"importing {module} loads a heavy dependency at import time"

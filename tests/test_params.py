@@ -100,7 +100,7 @@ def test_bad_type_names_key_value_and_expected_type(tmp_path, yaml_text, expecte
     [
         ("envs:\n  image_size: 16\n", ["envs.image_size", "16", "out of range", "[32, 512]"]),
         ("envs:\n  image_size: 1024\n", ["envs.image_size", "1024", "[32, 512]"]),
-        ("envs:\n  frame_stride: 0\n", ["envs.frame_stride", "0", "[1, inf]"]),
+        ("envs:\n  frame_stride: 4\n", ["envs.frame_stride", "unknown key", "image_size"]),  # removed: unread
     ],
 )
 def test_out_of_range_names_key_value_and_bounds(tmp_path, yaml_text, expected):
@@ -234,3 +234,44 @@ def test_train_sampler_params_reach_its_plans_and_reject_a_solver_spacing_clash(
     p = P.load_section(write(tmp_path, "train:\n  sampling_solver: ddim\n  sampling_spacing: leading\n"
                                        "  sampling_steps: 25\n"), "train")
     assert p.sampler() == {"steps": 25, "solver": "ddim", "spacing": "leading"}
+
+
+@pytest.mark.parametrize("value", [2, 8, -1, "auto", "0,1", "4"])
+def test_train_devices_takes_a_count_or_auto_or_a_list(tmp_path, value):
+    # `dvc exp run -S train.devices=8` writes an int into params.yaml
+    text = f"train:\n  devices: {value if isinstance(value, int) or value == 'auto' else repr(value)}\n"
+    assert P.load_section(write(tmp_path, text), "train").devices == value
+
+
+@pytest.mark.parametrize("value", [0, -2, "gpu", "0,a"])
+def test_train_devices_rejects_what_lightning_cannot_take(tmp_path, value):
+    text = f"train:\n  devices: {value if isinstance(value, int) else repr(value)}\n"
+    with pytest.raises(P.ParamsError, match="train.devices"):
+        P.load_section(write(tmp_path, text), "train")
+
+
+def test_library_defaults_are_the_params_defaults():
+    # whoever builds the model or the data in a notebook gets the recipe params.yaml's defaults describe
+    import inspect
+
+    from ise.data.datamodule import make_datamodule
+    from ise.models.module import UpsamplerModule, VideoDiffusionModule
+    from ise.models.presets import PRESETS
+
+    renamed = {"base_channels": "sr_base_channels"}  # UpsamplerModule's width is train.sr_base_channels
+    checked = []
+    for fn in (VideoDiffusionModule.__init__, VideoDiffusionModule.sample, make_datamodule, UpsamplerModule.__init__):
+        for name, par in inspect.signature(fn).parameters.items():
+            key = renamed.get(name, name) if fn is UpsamplerModule.__init__ else name
+            if fn is VideoDiffusionModule.sample:  # its only train-params keywords are the sampler's
+                key = {"solver": "sampling_solver", "spacing": "sampling_spacing"}.get(key)
+            if key in P.TrainParams.model_fields and par.default is not inspect.Parameter.empty:
+                want = PRESETS["default"][key] if P.default("train", key) is None else P.default("train", key)
+                assert par.default == want, f"{fn.__qualname__}({name}={par.default!r}) but train.{key} defaults to {want!r}"
+                checked.append(key)
+    assert {"p_drop_state", "p_plan", "snr_floor", "balance_tasks", "p_cross", "guidance_scale", "lr",
+            "sampling_solver", "sr_base_channels"} <= set(checked)
+    # and params.yaml's train section says what the model defaults say
+    yaml_train = P.read_yaml(ROOT / "params.yaml")["train"]
+    for key in ("p_drop_state", "p_drop_mode", "p_plan", "snr_floor", "balance_tasks", "p_cross", "guidance_scale"):
+        assert yaml_train[key] == P.default("train", key), key

@@ -115,3 +115,36 @@ def test_every_experiment_is_tagged_as_model_development(store):
     assert tracking.ensure_experiment("old") == old
     assert client.get_experiment(old).tags[tracking.EXPERIMENT_KIND_TAG] == tracking.EXPERIMENT_KIND
     assert tracking.ensure_experiment("calibrate") == run.info.experiment_id
+
+
+_KILLED_SCRIPT = """
+import sys, time
+from ise.tracking import start_run, stop_on_sigterm
+stop_on_sigterm()
+with start_run("killed", run_name="long stage") as run:
+    print(run.info.run_id, flush=True)
+    time.sleep(60)
+"""
+
+
+def test_a_stage_stopped_by_sigterm_ends_its_run_killed(store, tmp_path):
+    import os
+    import signal
+
+    from mlflow.tracking import MlflowClient
+
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_SCRIPT], stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "MLFLOW_TRACKING_URI": store})
+    run_id = proc.stdout.readline().strip()  # the run is open
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) != 0  # the interrupt still ends the process with an error status
+    run = MlflowClient(tracking_uri=store).get_run(run_id)
+    assert run.info.status == "KILLED" and run.info.run_name == "long stage"
+
+
+def test_runs_url_opens_the_runs_list_not_the_genai_overview(store):
+    exp_id = tracking.ensure_experiment("urls")
+    assert tracking.runs_url(exp_id) == f"http://127.0.0.1:5000/#/experiments/{exp_id}?workflowType=machine_learning"
+    out = subprocess.run([sys.executable, "-m", "ise.tracking"], capture_output=True, text=True, check=True,
+                         env={**__import__("os").environ, "MLFLOW_TRACKING_URI": store}).stdout
+    assert "urls" in out and tracking.runs_url(exp_id) in out

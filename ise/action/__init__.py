@@ -1,4 +1,4 @@
-"""Action Module (SPEC §2 step 3): a plan video → the task's policy parameter → the scripted controller.
+"""Action Module (design §2 step 3): a plan video → the task's policy parameter → the scripted controller.
 
 Public API:
 
@@ -20,7 +20,7 @@ Layout:
   checks;
 - ``tasks/<task>.py``: one ``DECODER`` per task (``DECODERS``, ``get_decoder``); adding a task is one
   new module there;
-- ``tracking``: ``track_body`` → ``Track``, the AVDC tracker (template search + OpenCV flow, RANSAC,
+- ``track``: ``track_body`` → ``Track``, the AVDC tracker (template search + OpenCV flow, RANSAC,
   6-DoF reprojection fit, chained subgoals); ``flow`` and ``geometry`` hold its parts;
 - ``calibration``: the read-outs (``LinearReadout``, ``ThresholdReadout``) and their fit.
 
@@ -33,7 +33,7 @@ from ise.action.calibration import CALIBRATION_PATH, load_calibration
 from ise.action.decode import Decoded, apply_calibration, decode_plan, extract_features, fit_calibration
 from ise.action.decoder import N_PLAN_FRAMES, TaskDecoder
 from ise.action.tasks import DECODERS, get_decoder
-from ise.action.tracking import Track, track_body
+from ise.action.track import Track, track_body
 
 __all__ = [
     "CALIBRATION_PATH",

@@ -1,8 +1,8 @@
-"""Plan video → tracked bodies → the task's policy parameter (SPEC §2 step 3): the entry point.
+"""Plan video → tracked bodies → the task's policy parameter (design §2 step 3): the entry point.
 
 1. check the inputs against the task's decoder (``ise.action.tasks.<task>``: which masks and whether
    the goal it needs);
-2. the decoder's features: the bodies it tracks through the plan (``ise.action.tracking``, the AVDC
+2. the decoder's features: the bodies it tracks through the plan (``ise.action.track``, the AVDC
    tracker) read in the world frame;
 3. the decoder's read-out, with constants *calibrated on ground-truth videos*
    (``benchmarks/action.py --fit`` → ``ise/action/calibration.json``, see ``ise.action.calibration``),

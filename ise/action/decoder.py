@@ -4,7 +4,7 @@ Each task has one :class:`TaskDecoder` in its own module of ``ise.action.tasks``
 checks the inputs against it (:meth:`TaskDecoder.check`), computes its features and reads the guess
 with its read-out (``ise.action.calibration``).
 
-Layout (STYLE rule 7): a plan is uint8 (T = 8, H, W, 3), frame 0 = the current scene; the dataset's
+Layout (design §S rule 7): a plan is uint8 (T = 8, H, W, 3), frame 0 = the current scene; the dataset's
 16 stored frames are subsampled with ``ise.encoders.subsample_indices(16, 8)``.
 """
 
@@ -16,14 +16,14 @@ from typing import Any, Callable, Literal
 import numpy as np
 
 from ise.action.calibration import LinearReadout, ThresholdReadout
-from ise.action.tracking import Track
+from ise.action.track import Track
 from ise.envs.spec import get_spec
 from ise.params import ActionParams
 
 __all__ = ["MIN_MASK_PIXELS", "N_PLAN_FRAMES", "PlanInputs", "TaskDecoder"]
 
 N_PLAN_FRAMES = 8
-"""Frames of a plan: the current scene plus 7 generated frames (SPEC §4)."""
+"""Frames of a plan: the current scene plus 7 generated frames (design §4)."""
 MIN_MASK_PIXELS = 4
 """A mask with fewer pixels means the body is not visible in the first frame."""
 

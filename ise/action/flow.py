@@ -1,6 +1,6 @@
 """Training-free point tracking through a plan: a masked template search, then optical flow.
 
-AVDC (REFERENCE B§2.2) runs GMFlow/UniMatch on consecutive frames at 480×640; its weights are not
+AVDC (design §B2.2) runs GMFlow/UniMatch on consecutive frames at 480×640; its weights are not
 available offline, so this module uses OpenCV's classical, training-free estimators:
 
 - ``dis``: Dense Inverse Search (Kroeger et al., ECCV 2016): coarse-to-fine patch inverse-compositional

@@ -3,7 +3,7 @@
 Camera convention (``ise.envs.render.camera_matrix``): P is 3×4 with ``[u·w, v·w, w] = P @ [X, 1]``
 for upright images, u to the right, v downwards, pixel centres at integers, and w the positive metric
 depth along the optical axis (exactly what ``env.render_depth()`` returns). AVDC's ``get_cmat`` used
-negative focal terms and negative depth for mujoco-py's bottom-up buffers (REFERENCE B§2.4–5, §5.6);
+negative focal terms and negative depth for mujoco-py's bottom-up buffers (design §B2.4–5, §B5.6);
 with this convention neither sign flip is needed.
 
 Symbols: X ∈ R³ world points (m), (u, v) pixels, w depth (m), P the camera matrix, T = (R, t) a rigid
@@ -42,7 +42,7 @@ def lift(uv: np.ndarray, depth: np.ndarray, cmat: np.ndarray) -> np.ndarray:
     """World points of pixels ``uv`` (N, 2) at metric depths ``depth`` (N,): (N, 3).
 
     Inverts the 3×4 camera matrix extended to 4×4 with the row [0, 0, 0, 1] (AVDC ``to_3d``,
-    REFERENCE B§2.5): ``[X, 1] = P₄⁻¹ [u·w, v·w, w, 1]``.
+    design §B2.5): ``[X, 1] = P₄⁻¹ [u·w, v·w, w, 1]``.
     """
     cmat = _check_cmat(cmat)
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
@@ -118,7 +118,7 @@ def ransac_similarity(
 
     Fischler & Bolles 1981: draw a minimal sample (2 correspondences fix a similarity: scale, rotation,
     translation), count correspondences whose transfer error ``|a·z_src + b − z_dst|`` is below
-    ``threshold`` pixels, keep the largest consensus set. REFERENCE B§2.6: 100 tries, 0.5 px at 480×640
+    ``threshold`` pixels, keep the largest consensus set. design §B2.6: 100 tries, 0.5 px at 480×640
     (AVDC); the threshold scales with resolution and is a parameter here.
 
     With fewer than 3 correspondences every point is an inlier (nothing to vote with).
@@ -221,7 +221,7 @@ def fit_rigid_reprojection(
         Σᵢ ‖π(P · T_ξ Xᵢ) − u′ᵢ‖² / N  +  λ² (t · ẑ / 1 m)²
 
     with π the perspective division, ẑ the camera's optical axis and λ = ``translation_prior`` (pixels
-    per metre). REFERENCE B§2.6: AVDC minimises the same reprojection MSE with the penalty
+    per metre). design §B2.6: AVDC minimises the same reprojection MSE with the penalty
     max(1, ‖t‖) − 1 by ``scipy.optimize.minimize`` from ξ = 0, and on a loss ≥ 1e-3 px² tries 50
     random restarts in a process pool. Here: a trust-region least-squares solve
     (``scipy.optimize.least_squares``), warm-started from ``x0`` (the previous frame's motion: objects

@@ -2,7 +2,7 @@
 
 A trial is the one of :func:`ise.planning.replanner.run_trial` with the video plan replaced by the
 policy: the same reset from the trial's seed and θ, the same first frame, the same scripted rollout of
-the guess (16 frames recorded), the same failure bookkeeping and per-attempt record, and the same belief
+the guess (16 frames, of which the 8 the history feature reads are rendered), the same failure bookkeeping and per-attempt record, and the same belief
 update: after a failure the interaction video is encoded with the encoder E and the encode stage's PCA
 exactly as the Retrieval Module encodes its query (``Retriever.features``), and that feature is the
 next observation's history (see :mod:`ise.baselines.dataset` for the observation layout). The policy
@@ -21,9 +21,12 @@ import numpy as np
 from ise.baselines.dataset import ObservationSpec, action_to_guess
 from ise.baselines.train import load_trained
 from ise.data.embeddings import load_embeddings
-from ise.encoders import make_encoder
+from ise.encoders import make_encoder, subsample_indices
 from ise.envs import make_env, oracle_guess, rollout
 from ise.planning.retrieval import Retriever
+
+EXECUTION_FRAMES = 16
+"""Frames of an execution video, as the video variants' (``ise.planning.step.EXECUTION_FRAMES``)."""
 
 
 @dataclasses.dataclass
@@ -92,6 +95,8 @@ def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = Fa
     first_seconds = time.perf_counter() - t0
     failed_videos: list[np.ndarray] = []
     attempts, videos = [], []
+    # only the frames the history feature reads (all 16 for the GIFs of recorded trials)
+    keep = None if record else subsample_indices(EXECUTION_FRAMES, ctx.spec.n_frames)
     solved_at = None
     for attempt in range(p.max_attempts):
         sec = {"encode": first_seconds if attempt == 0 else 0.0}
@@ -103,7 +108,9 @@ def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = Fa
         sec["policy"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         env.reset(seed=seed, options={"hidden": hidden})
-        ro = rollout(env, decision["guess"], n_frames=16)
+        # a success's video is read by nothing (unless recorded): not rendered
+        ro = rollout(env, decision["guess"], n_frames=EXECUTION_FRAMES, keep=keep,
+                     keep_on_success=None if record else [])
         sec["execute"] = time.perf_counter() - t0
         sec["total"] = sum(x for k, x in sec.items() if k != "execute")
         info = {"attempt": attempt, "guess": _py(decision["guess"]), "success": bool(ro.success), "n_candidates": 1,

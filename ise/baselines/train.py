@@ -44,7 +44,7 @@ from ise.baselines.dataset import (
 from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index
 from ise.envs.spec import get_spec
-from ise.tracking import artifact_location, flatten, tracking_uri
+from ise.tracking import end_killed, ensure_experiment, flatten, tracking_uri
 
 log = logging.getLogger(__name__)
 
@@ -190,8 +190,17 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
         logger = _MlflowAdapterFactory(client, run_id)
     else:
         logger = d3rlpy.logging.NoopAdapterFactory()
-    history = model.fit(dataset, n_steps=n_steps, n_steps_per_epoch=per_epoch, experiment_name=f"{algo}_{task}",
-                        with_timestamp=False, logger_adapter=logger, show_progress=True)
+    try:
+        history = model.fit(dataset, n_steps=n_steps, n_steps_per_epoch=per_epoch, experiment_name=f"{algo}_{task}",
+                            with_timestamp=False, logger_adapter=logger, show_progress=True)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (ise.tracking.stop_on_sigterm): the run ends KILLED
+        if run_id is not None:
+            end_killed([run_id])
+        raise
+    except Exception:
+        if run_id is not None:
+            client.set_terminated(run_id, "FAILED")
+        raise
     seconds = time.perf_counter() - t0
     heldout = build_transitions(rows, emb, spec, HELDOUT_SPLITS)
     check = {"train": guess_check(model, task, train, train["actions"]),
@@ -230,9 +239,7 @@ def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tra
 
         uri = tracking_uri()
         client = MlflowClient(tracking_uri=uri)
-        exp = client.get_experiment_by_name(p.mlflow_experiment)
-        experiment_id = exp.experiment_id if exp else client.create_experiment(
-            p.mlflow_experiment, artifact_location=artifact_location(p.mlflow_experiment, uri))
+        experiment_id = ensure_experiment(p.mlflow_experiment, uri)  # tagged: MLflow opens it on its runs list
     out: dict = {}
     for task in p.tasks:
         path = Path(emb_dir) / p.encoder / f"{task}.npz"

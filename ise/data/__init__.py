@@ -1,1 +1,1 @@
-"""Experience data: scripted collection into WebDataset shards with a Parquet index (SPEC §3, §7)."""
+"""Experience data: scripted collection into WebDataset shards with a Parquet index (design §3, §7)."""

@@ -1,4 +1,4 @@
-"""Scripted data collection: per object several wrong-guess attempts, then the correct one (SPEC §3).
+"""Scripted data collection: per object several wrong-guess attempts, then the correct one (design §3).
 
 An *object* is one (layout, θ) pair: a layout is a scene seed (where the bar, brick, box or faucet
 stands), θ a value of the task's training grid. Its attempts all share the object ID: ``n_failures``
@@ -65,7 +65,7 @@ class TaskPlan:
 
 
 #: Per task: (layouts, θ values per layout, failures per object).
-#: ``paper``: SPEC §3 "Number of demonstrations" (failed/successful 6000/250, 6000/250, 1560/130,
+#: ``paper``: design §3 "Number of demonstrations" (failed/successful 6000/250, 6000/250, 1560/130,
 #: 20/20, 20/20) = 10 layouts × the whole θ grid, each object failing with every other planned value.
 #: Our brick grid has 17 frictions, the paper's 13: the preset plans 13 of ours, spread evenly
 #: (``planned_thetas``: 0.24 0.25 0.27 0.28 0.29 0.31 0.32 0.33 0.35 0.36 0.37 0.39 0.40).

@@ -34,6 +34,7 @@ from ise.constants import TASKS
 from ise.data.embeddings import leave_layout_out_pca, load_embeddings
 from ise.data.index import load_frames, read_index
 from ise.encoders import subsample_indices
+from ise.params import default
 
 
 def resize_video(frames: np.ndarray, size: int) -> np.ndarray:
@@ -222,10 +223,13 @@ def sampling_weights(task: np.ndarray, success: np.ndarray, balance_tasks: bool,
 
 
 def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
-                    num_workers: int = 0, seed: int = 0, state: str = "pca", balance_tasks: bool = False,
-                    success_share: float | None = None, p_cross: float = 0.0, cross_nearest: int = 0,
-                    p_loo: float = 0.0):
-    """A LightningDataModule with the train split for fitting and the val split for val/loss.
+                    num_workers: int = default("train", "num_workers"), seed: int = default("train", "seed"),
+                    state: str = default("train", "state"), balance_tasks: bool = default("train", "balance_tasks"),
+                    success_share: float | None = default("train", "success_share"),
+                    p_cross: float = default("train", "p_cross"), cross_nearest: int = default("train", "cross_nearest"),
+                    p_loo: float = default("train", "p_loo")):
+    """A LightningDataModule with the train split for fitting and the val split for val/loss (keyword
+    defaults: the `train` params', ``ise.params.default``).
 
     ``balance_tasks``: training clips are drawn with replacement, each task equally likely.
     """

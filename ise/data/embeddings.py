@@ -1,8 +1,8 @@
-"""State embeddings: video features, per-task PCA, canonical embeddings per object (SPEC §2).
+"""State embeddings: video features, per-task PCA, canonical embeddings per object (design §2).
 
 Paper: encode each dataset video with E (F = 8 frames uniformly subsampled, per-frame features
 concatenated), fit PCA on all video features of a task; for each object ID the *canonical embedding*
-is the feature of one of its successful videos. As in the reference (REFERENCE A§4), the canonical
+is the feature of one of its successful videos. As in the reference (design §A4), the canonical
 embedding conditioning the video model is the raw encoder feature; the PCA projection (L2-normalised)
 is what retrieval compares. PCA is fitted on the training split only, so val/test objects stay unseen.
 
@@ -28,7 +28,7 @@ def fit_pca(features: np.ndarray, dim: int, seed: int = 0):
 
 
 def project(pca, features: np.ndarray) -> np.ndarray:
-    """PCA projection, L2-normalised per row (REFERENCE A§4)."""
+    """PCA projection, L2-normalised per row (design §A4)."""
     z = pca.transform(features).astype(np.float32)
     return z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), 1e-12)
 

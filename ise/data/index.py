@@ -1,4 +1,4 @@
-"""The episode index ``data/raw/index.parquet`` (pyarrow): one row per episode (SPEC §7).
+"""The episode index ``data/raw/index.parquet`` (pyarrow): one row per episode (design §7).
 
 Columns: ``task, object_id, attempt, hidden, guess, success, length, seed, split, shard, key`` plus
 ``hidden_value``/``guess_value`` (floats; NaN for the discrete tasks, whose θ and guess are mode

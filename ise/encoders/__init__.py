@@ -1,4 +1,4 @@
-"""Context encoders E (SPEC §2): uint8 videos `(N, F, H, W, 3)` → float32 features `(N, F · frame_dim)`, F = 8.
+"""Context encoders E (design §2): uint8 videos `(N, F, H, W, 3)` → float32 features `(N, F · frame_dim)`, F = 8.
 
 Public API (the rest of the pipeline relies on these names):
 

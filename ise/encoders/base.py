@@ -1,9 +1,9 @@
-"""The context encoder E of SPEC §2: videos → one flat feature vector per video.
+"""The context encoder E of design §2: videos → one flat feature vector per video.
 
-Layout (STYLE rule 7): an encoder takes uint8 videos `(N, F, H, W, 3)` (RGB; F = `N_FRAMES` = 8 frames
+Layout (design §S rule 7): an encoder takes uint8 videos `(N, F, H, W, 3)` (RGB; F = `N_FRAMES` = 8 frames
 already subsampled with `subsample` in this pipeline, any F ≥ 1 accepted) and returns float32
 `(N, F · frame_dim)`: the per-frame features concatenated frame-major, i.e.
-`out.reshape(N, F, frame_dim)[:, f]` is frame f (REFERENCE §4 "Output").
+`out.reshape(N, F, frame_dim)[:, f]` is frame f (design §A4 "Output").
 
 This module is cheap to import: torch, transformers and Pillow are imported inside the functions that need them.
 """
@@ -38,10 +38,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 N_FRAMES = 8
-"""Frames per video fed to the encoder (SPEC §2, F = 8)."""
+"""Frames per video fed to the encoder (design §2, F = 8)."""
 
 Distance = Literal["cosine", "l2"]
-"""How retrieval compares features (REFERENCE §6): cosine for dinov2/clip, (negative) L2 for pixels/r3m."""
+"""How retrieval compares features (design §A6): cosine for dinov2/clip, (negative) L2 for pixels/r3m."""
 
 
 class WeightsNotFoundError(FileNotFoundError):
@@ -58,9 +58,9 @@ def subsample_indices(length: int, n: int = N_FRAMES) -> np.ndarray:
     """Indices of `n` frames spread uniformly over a video of `length` frames, first and last included.
 
     Index i (0 ≤ i < n) is floor(i · (L − 1) / (n − 1)), computed in integers. This is the rule of the
-    reference `extract_features.py` (REFERENCE §4: floor(i·(L−1)/7) for i < 7, plus L − 1, which is the
+    reference `extract_features.py` (design §A4: floor(i·(L−1)/7) for i < 7, plus L − 1, which is the
     same formula at i = 7). The reference's online path (`sample_n_frames`, floor(i·L/7) plus the last
-    frame) differs slightly (REFERENCE §12 item 13); this pipeline uses this one rule for dataset videos
+    frame) differs slightly (design §A12 item 13); this pipeline uses this one rule for dataset videos
     and online queries alike, so both are encoded identically. For L < n indices repeat.
 
     Args:
@@ -121,7 +121,7 @@ class VideoEncoder(abc.ABC):
     Attributes:
         name: encoder name (one of `ise.encoders.ENCODERS`).
         frame_dim: feature size of one frame; a video's feature has `F · frame_dim` entries.
-        distance: the distance retrieval uses on these features (REFERENCE §6).
+        distance: the distance retrieval uses on these features (design §A6).
         batch_size: frames processed per forward pass.
     """
 

@@ -1,7 +1,7 @@
 """`clip`: the image tower of CLIP ViT-B/32 (`openai/clip-vit-base-patch32`), feature = `image_embeds` (512).
 
 `CLIPVisionModelWithProjection(...).image_embeds` is the projected, *unnormalised* pooled CLS token,
-the same vector as `CLIPModel.get_image_features` (REFERENCE §4; in transformers 5 that method returns a
+the same vector as `CLIPModel.get_image_features` (design §A4; in transformers 5 that method returns a
 `BaseModelOutputWithPooling` whose `pooler_output` holds it). The full `openai/clip-vit-base-patch32`
 checkpoint loads directly: the text tower's weights are ignored. Preprocessing reproduces
 `CLIPImageProcessor` (bicubic resize of the shorter side to 224, center crop 224, rescale 1/255, CLIP

@@ -1,6 +1,6 @@
 """`dinov2`: DINOv2 ViT (`facebook/dinov2-base`) per frame, feature = `pooler_output` (768 for base).
 
-`pooler_output` is the CLS token after the final LayerNorm (REFERENCE §4). Preprocessing reproduces the
+`pooler_output` is the CLS token after the final LayerNorm (design §A4). Preprocessing reproduces the
 model's Hugging Face image processor (`preprocessor_config.json` of `facebook/dinov2-base`: bicubic
 resize of the shorter side to 256, center crop 224, rescale 1/255, ImageNet mean/std): Pillow's resize
 and crop (`resize_center_crop`), then the normalisation in torch. The reference code fed the processor

@@ -2,7 +2,7 @@
 
 Needs no weights and no torch. Feature of one frame: the 16 × 16 × 3 block means scaled to [0, 1],
 flattened row-major (row, column, channel) → frame_dim 768; a video gives 8 · 768 = 6144 values, the
-same size as dinov2's. Retrieval compares these with L2 (like the raw-pixel kernel of SPEC §2).
+same size as dinov2's. Retrieval compares these with L2 (like the raw-pixel kernel of design §2).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ R3M's forward (`r3m/models/models_r3m.py` `R3M.forward`) takes images in [0, 255
 normalises with the ImageNet mean/std and runs the torchvision ResNet-50 whose `fc` is an identity;
 `R3MNet` does exactly that. Frames reach it as the reference's R3M path resized them (CenterCrop then
 `Resize(224)` of the PIL image: bilinear, antialiased), as uint8 values in [0, 255]. The reference code
-fed `ToTensor()` output in [0, 1] instead, so R3M saw almost black images (REFERENCE §4 caveats, §12
+fed `ToTensor()` output in [0, 1] instead, so R3M saw almost black images (design §A4 caveats, §12
 item 12); that scale bug is not reproduced here.
 
 Checkpoint format (`r3m_50/model.pt`): `{"r3m": state_dict, ...}`, the state dict of the
@@ -100,7 +100,7 @@ def load_r3m_checkpoint(path: str | Path | None) -> ResNet:
 
 
 class R3MEncoder(TorchVideoEncoder):
-    """R3M features (2048 for ResNet-50) of each frame; compared with L2 distance (REFERENCE §6)."""
+    """R3M features (2048 for ResNet-50) of each frame; compared with L2 distance (design §A6)."""
 
     name = "r3m"
     distance = "l2"

@@ -1,4 +1,4 @@
-"""Push bar and pick bar: the hidden parameter is the bar's centre-of-mass offset (SPEC §3).
+"""Push bar and pick bar: the hidden parameter is the bar's centre-of-mass offset (design §3).
 
 The bar is a point mass (explicit inertial, tiny isotropic inertia ~8.8e-4) carried by a massless
 0.40 × 0.04 × 0.04 m rod. θ is the reference code's ``cm_offset``: the COM sits at ``−0.9·θ`` from the
@@ -34,7 +34,7 @@ class _BarEnv(SysIdEnv):
         self.data.qpos[qadr : qadr + 7] = [x, y, 0.02, 1.0, 0.0, 0.0, 0.0]
 
     def _apply_hidden(self, theta: float) -> None:
-        # The inertial frame is the COM: moving it moves the mass, not the rod (REFERENCE A§1.1).
+        # The inertial frame is the COM: moving it moves the mass, not the rod (design §A1.1).
         self.model.body_ipos[self.body_id("bar")] = [com_offset(theta), 0.0, 0.0]
 
     def _visible_objects(self) -> dict[str, np.ndarray]:
@@ -51,7 +51,7 @@ class PushBarEnv(_BarEnv):
 
     TASK = "push_bar"
     XML_VARS = {"MASS": "5.0", "FRICTION": "1.0", "GOAL_GROUP": "1"}
-    # bar centre x, y (REFERENCE A§1.1); goal x relative to the bar's visible centre. The reference drew
+    # bar centre x, y (design §A1.1); goal x relative to the bar's visible centre. The reference drew
     # the goal x independently in [-0.1, 0.1]; with the hidden COM up to 0.16 m off-centre that asks for
     # pushes up to 55° off the pusher's face normal, which no pusher executes reliably.
     LAYOUT_LOW = (-0.1, 0.60, -0.05)
@@ -88,7 +88,7 @@ class PickBarEnv(_BarEnv):
 
 
 class PushBarPolicy:
-    """Push at ``guess`` along the rod from its visible centre, towards the goal (REFERENCE A§2).
+    """Push at ``guess`` along the rod from its visible centre, towards the goal (design §A2).
 
     Phases: rise, move above the pre-contact point (7 cm behind the contact point, opposite the push
     direction), descend to mid-bar height, then drive through the contact point towards the goal.
@@ -137,7 +137,7 @@ class PushBarPolicy:
 
 
 class PickBarPolicy:
-    """Grasp the rod at ``guess`` from its visible centre, then lift to 0.25 m (REFERENCE A§2)."""
+    """Grasp the rod at ``guess`` from its visible centre, then lift to 0.25 m (design §A2)."""
 
     GRASP_Z = 0.008
     LIFT_Z = 0.25

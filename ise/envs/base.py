@@ -119,7 +119,7 @@ class SysIdEnv(SawyerXYZEnv):
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         model = mujoco.MjModel.from_xml_string(self._xml_string())
-        model.vis.quality.offsamples = 0  # must be set before any renderer exists (SPEC §3)
+        model.vis.quality.offsamples = 0  # must be set before any renderer exists (design §3)
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)

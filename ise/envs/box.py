@@ -1,4 +1,4 @@
-"""Open box: the hidden parameter is the lid's mechanism, ``lift`` or ``slide`` (SPEC §3, REFERENCE A§1.4).
+"""Open box: the hidden parameter is the lid's mechanism, ``lift`` or ``slide`` (design §3, design §A1.4).
 
 The reference code used two environments (``box-open``, ``box-slide``) whose lids look alike; the slide
 box's rails hook the lid so it can only slide. Here one model holds both mechanisms: the lid body has
@@ -27,7 +27,7 @@ HANDLE_Z = 0.157  # handle bar height above the lid body origin (boxtop: 0.075 +
 class OpenBoxEnv(SysIdEnv):
     """Open the box: lift the lid 0.3 m, or slide it 0.20 m along −y, whichever its mechanism allows.
 
-    Success: the lid's body position within 0.08 m of its mode's target (REFERENCE A§1.4).
+    Success: the lid's body position within 0.08 m of its mode's target (design §A1.4).
     """
 
     TASK = "open_box"
@@ -79,7 +79,7 @@ class OpenBoxEnv(SysIdEnv):
 
 
 class OpenBoxPolicy:
-    """Scripted opener for a guessed mode (REFERENCE A§2, ``SawyerBoxOpenV2Policy``/``BoxSlideV2Policy``).
+    """Scripted opener for a guessed mode (design §A2, ``SawyerBoxOpenV2Policy``/``BoxSlideV2Policy``).
 
     ``lift``: above the handle, descend, close the gripper on the bar, rise 0.30 m.
     ``slide``: above a point 4 cm behind (+y of) the handle bar, descend to bar height with the

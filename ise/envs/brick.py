@@ -1,4 +1,4 @@
-"""Slide brick: the hidden parameter is the friction of the ramp's red segments (SPEC §3).
+"""Slide brick: the hidden parameter is the friction of the ramp's red segments (design §3).
 
 A heavy brick (100 kg, frictionless itself) sits near the foot of a ramp pitched α = 0.1813 rad
 (≈10.4°). The lower, red segment has friction θ ∈ [0.24, 0.40] (always > tan α ≈ 0.183, so the brick
@@ -21,7 +21,7 @@ import numpy as np
 
 from ise.envs.base import SysIdEnv, move_towards
 
-ALPHA = 0.1813  # ramp pitch (rad), REFERENCE A§1.3
+ALPHA = 0.1813  # ramp pitch (rad), design §A1.3
 U = np.array([np.cos(ALPHA), 0.0, np.sin(ALPHA)])  # up-slope unit vector
 N = np.array([-np.sin(ALPHA), 0.0, np.cos(ALPHA)])  # ramp normal
 FOOT = np.array([-0.45, 0.70, 0.0])  # where the ramp surface meets the table
@@ -127,7 +127,7 @@ class SlideBrickEnv(SysIdEnv):
 
 
 class SlideBrickPolicy:
-    """Push the brick up the slope until its height exceeds ``guess``, then retreat (REFERENCE A§2).
+    """Push the brick up the slope until its height exceeds ``guess``, then retreat (design §A2).
 
     Phases: go behind the brick (down-slope side) at a safe height, descend, push up the slope at a
     fixed speed, and once the brick centre is higher than ``guess`` (latched) lift the hand clear of

@@ -3,7 +3,7 @@
 The right height depends on friction through the physics of the slide back (stop distance
 d = g·Δh / a with a = g(θ cos α − sin α)), the brick's overshoot after the hand retreats and the
 controller's timing, so it is measured rather than derived: a friction × height sweep of the scripted
-policy (the reference code did the same by grid search, REFERENCE A§3). For every friction of the
+policy (the reference code did the same by grid search, design §A3). For every friction of the
 sweep the success band of heights is found (the longest run of heights that succeed on at least 3 of 4
 seeds); its centre is the correct guess there, and :func:`push_height` interpolates linearly
 between frictions (:mod:`ise.envs.brick_heights` reads the committed table).

@@ -50,7 +50,7 @@ def make_policy(task: str, guess):
 
 
 def oracle_guess(task: str, theta):
-    """The correct guess for hidden parameter θ (SPEC §3).
+    """The correct guess for hidden parameter θ (design §3).
 
     Bars: the contact point sits on the hidden COM, ``−0.9·θ`` from the visible centre. Brick: the push
     height measured by the friction × height sweep (``ise/envs/brick_heights.json``). Box and faucet: the

@@ -1,5 +1,5 @@
 """Turn faucet: the hidden parameter is the direction the handle turns, ``open`` or ``close``
-(SPEC §3, REFERENCE A§1.5).
+(design §3, design §A1.5).
 
 Open is counter-clockwise seen from above (positive hinge angle: the handle tip, which starts pointing
 at the robot (−y), swings towards +x); close is clockwise (towards −x). The reference code blocked the
@@ -84,7 +84,7 @@ class TurnFaucetEnv(SysIdEnv):
 
 
 class TurnFaucetPolicy:
-    """Push the handle round in the guessed direction (REFERENCE A§2, ``SawyerFaucetOpen/CloseV2Policy``).
+    """Push the handle round in the guessed direction (design §A2, ``SawyerFaucetOpen/CloseV2Policy``).
 
     Phases: rise to above the pre-contact point (beside the red capsule, at radius ``RADIUS``, on the
     side opposite the turn), descend to handle height with the gripper closed, then push: closed loop

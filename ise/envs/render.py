@@ -1,6 +1,6 @@
 """Fast headless rendering of RGB, metric depth and body segmentation, plus the camera matrix.
 
-SPEC §3's recipe: ``model.vis.quality.offsamples = 0`` before any renderer exists (multisampling is
+design §3's recipe: ``model.vis.quality.offsamples = 0`` before any renderer exists (multisampling is
 the main cost of llvmpipe), and shadows and reflections switched off in ``scene.flags`` after every
 ``update_scene`` (``update_scene`` resets them from the model). That is ~10× cheaper than MuJoCo's
 defaults on a CPU rasteriser.

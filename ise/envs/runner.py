@@ -27,7 +27,8 @@ class Rollout:
 
 
 def rollout(
-    env, guess, *, frame_stride: int = 4, render: bool = True, n_frames: int | None = None, keep=None, policy=None
+    env, guess, *, frame_stride: int = 4, render: bool = True, n_frames: int | None = None, keep=None, policy=None,
+    keep_on_success=None,
 ) -> Rollout:
     """Run the task's scripted policy for ``guess`` from the env's current (freshly reset) state.
 
@@ -43,10 +44,12 @@ def rollout(
             (e.g. the 8 a consumer subsamples; an empty list renders none): ``frames`` and
             ``frame_steps`` then hold just those, and the simulation is the same.
         policy: a policy object to run instead of the task's scripted one (same call signature).
+        keep_on_success: with ``n_frames``, the indices to render instead of ``keep`` when the attempt
+            succeeds (e.g. none, for a caller that only reads failures' videos); None: ``keep``.
     """
     if n_frames is not None:
-        return _rollout_even(env, guess, n_frames, policy, keep)
-    if keep is not None:
+        return _rollout_even(env, guess, n_frames, policy, keep, keep_on_success)
+    if keep is not None or keep_on_success is not None:
         raise ValueError("keep selects among the n_frames evenly spaced frames: pass n_frames too")
     if frame_stride < 1:
         raise ValueError(f"frame_stride must be >= 1, got {frame_stride}")
@@ -90,7 +93,7 @@ def even_steps(length: int, n_frames: int) -> np.ndarray:
     return np.rint(np.linspace(0, length, n_frames)).astype(np.int32)
 
 
-def _rollout_even(env, guess, n_frames: int, policy, keep=None) -> Rollout:
+def _rollout_even(env, guess, n_frames: int, policy, keep=None, keep_on_success=None) -> Rollout:
     if n_frames < 2:
         raise ValueError(f"n_frames must be >= 2 (first and last frame), got {n_frames}")
     if env.curr_path_length != 0:
@@ -105,6 +108,8 @@ def _rollout_even(env, guess, n_frames: int, policy, keep=None) -> Rollout:
         if success:
             break
     steps = even_steps(t, n_frames)
+    if success and keep_on_success is not None:
+        keep = keep_on_success
     if keep is not None:
         keep = np.asarray(keep, dtype=np.int64)
         if ((keep < 0) | (keep >= n_frames)).any():

@@ -1,4 +1,4 @@
-"""Static facts about the five tasks: hidden-parameter grids, ranges and guesses (SPEC §3).
+"""Static facts about the five tasks: hidden-parameter grids, ranges and guesses (design §3).
 
 This module imports no simulator, so ``import ise.envs`` stays cheap. Everything that touches MuJoCo
 or Meta-World lives in the task modules beside it.
@@ -91,7 +91,7 @@ class TaskSpec:
 
 
 COM_SCALE = -0.9
-"""Bars: the hidden COM sits at ``COM_SCALE · θ`` from the rod's visible centre (REFERENCE A§1.1)."""
+"""Bars: the hidden COM sits at ``COM_SCALE · θ`` from the rod's visible centre (design §A1.1)."""
 
 
 def _grid(lo: float, hi: float, step: float) -> tuple[float, ...]:
@@ -99,7 +99,7 @@ def _grid(lo: float, hi: float, step: float) -> tuple[float, ...]:
     return tuple(round(lo + i * step, 6) for i in range(n))
 
 
-COM_GRID = _grid(-0.18, 0.18, 0.015)  # 25 values (SPEC §3)
+COM_GRID = _grid(-0.18, 0.18, 0.015)  # 25 values (design §3)
 FRICTION_GRID = _grid(0.24, 0.40, 0.01)  # 17 values
 
 SPECS: dict[str, TaskSpec] = {

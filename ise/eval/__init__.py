@@ -1,1 +1,1 @@
-"""Evaluation: metrics (SPEC §5), trials, tracking and tables."""
+"""Evaluation: metrics (design §5), trials, tracking and tables."""

@@ -1,6 +1,6 @@
 """Does the planner use the state embedding? Plans on unseen layouts with three embeddings, executed.
 
-The method's premise (SPEC §2) is that a plan conditioned on the right state embedding depicts the
+The method's premise (design §2) is that a plan conditioned on the right state embedding depicts the
 right guess. This measures it directly, per task, on layouts that no training video shows (fresh
 scene seeds, ``seed_start`` + …, disjoint from collection, calibration and evaluation seeds), each
 with a θ from the values the training objects were collected with:
@@ -40,7 +40,7 @@ from ise.envs import make_env, oracle_guess
 from ise.envs.spec import get_spec
 from ise.planning.planner import load_planner
 from ise.planning.retrieval import Retriever, layout_mask_signatures
-from ise.planning.step import act, execute, observe
+from ise.planning.step import READ_FRAMES, act, execute, observe
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +83,7 @@ def _context(task: str) -> dict:
 
 def own_state(retriever, video: np.ndarray, kind: str) -> np.ndarray:
     """The model-space state of one success video (T, H, W, 3), as ``encode`` + ``model_states`` make it."""
-    z = retriever.features(video[None])  # PCA projection, L2-normalised (REFERENCE A§4)
+    z = retriever.features(video[None])  # PCA projection, L2-normalised (design §A4)
     if kind == "pca":
         return (z * np.float32(np.sqrt(z.shape[1]))).astype(np.float32)
     if kind == "raw":
@@ -98,7 +98,9 @@ def _probe(job: tuple) -> dict:
     env, planner = c["env"], c["planner"]
     correct = oracle_guess(task, hidden)
     scene = observe(env, seed, hidden)
-    own = execute(env, scene, correct, frames="all")  # 16 frames, encoded as `encode` encodes collected videos
+    # the object's own embedding: its correct-guess video encoded as `encode` encodes collected ones, from the
+    # frames that encoding subsamples (F = 8: the 8 the evaluation reads, a subsample of which is all of them)
+    own = execute(env, scene, correct, frames="read" if c["retriever"].n_frames == len(READ_FRAMES) else "all")
     if _WORKER["cross"] == "nearest":
         cross_row = c["retriever"].nearest_layout([cross_row], scene.rgb, scene.mask)[0]
     states = {"null": None, "cross": c["states"][cross_row][None]}

@@ -10,7 +10,7 @@ Finished trials are appended, one JSON line each, to ``<state>/<variant>/<task>.
 a killed run continues from its last finished trial. Each (variant, task) has an MLflow parent run
 (its id kept beside the JSONL, so a resumed run logs into the same parent) with a child run per trial;
 the first ``gif_trials`` trials carry GIFs of every attempt (candidates | execution, the selected
-candidate framed in green). The aggregate goes to ``reports/eval/<variant>/<task>.json`` (SPEC §7).
+candidate framed in green). The aggregate goes to ``reports/eval/<variant>/<task>.json`` (design §7).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from ise.planning.planner import load_planner
 from ise.planning.rejection import DinoKernel, pixel_l2
 from ise.planning.replanner import TaskContext, run_trials, variant
 from ise.planning.retrieval import Retriever, layout_mask_signatures
-from ise.tracking import ensure_experiment, flatten, tracking_uri
+from ise.tracking import end_killed, ensure_experiment, flatten, runs_url, tracking_uri
 
 log = logging.getLogger(__name__)
 COMPONENTS = SECONDS_COMPONENTS
@@ -162,7 +162,7 @@ def _run_ray(jobs: list[Job], p, init: tuple) -> Iterator[dict]:
 
 
 def summarise(trials: list[dict], max_attempts: int) -> dict:
-    """The per-(variant, task) report of SPEC §7 from the finished trials (in trial order)."""
+    """The per-(variant, task) report of design §7 from the finished trials (in trial order)."""
     s = replans_summary([t["replans"] for t in trials], [t["solved"] for t in trials], max_attempts)
     attempts = [a for t in trials for a in t["attempts"]]
     s["seconds_per_replan"] = {c: float(np.mean([a["seconds"].get(c, 0.0) for a in attempts])) for c in COMPONENTS}
@@ -298,13 +298,19 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) 
     total = sum(p.trials_of(name) for name in p.variants) * len(p.tasks)
     init = (paths, p, action_params)
     results = _run_local(jobs, p.workers, init) if p.backend == "local" else _run_ray(jobs, p, init)
-    with tqdm(total=total, initial=total - sum(len(j.variants) for j in jobs), desc="evaluate", unit="trial") as bar:
-        for res in results:
-            job = res["job"]
-            for name, t in res["trials"].items():
-                groups[(name, job.task)].add(t)
-            bar.update(len(res["trials"]))
-            bar.set_postfix(task=job.task, trial=job.trial)
+    log.info("MLflow runs: %s", runs_url(exp_id))
+    try:
+        with tqdm(total=total, initial=total - sum(len(j.variants) for j in jobs), desc="evaluate",
+                  unit="trial") as bar:
+            for res in results:
+                job = res["job"]
+                for name, t in res["trials"].items():
+                    groups[(name, job.task)].add(t)
+                bar.update(len(res["trials"]))
+                bar.set_postfix(task=job.task, trial=job.trial)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the finished trials are kept; the open parents end KILLED
+        end_killed([g.parent for g in groups.values()], uri)
+        raise
     summaries: dict = {}
     for task in p.tasks:
         for name in p.variants:

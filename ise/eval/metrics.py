@@ -1,4 +1,4 @@
-"""Metrics of SPEC §5, defined once.
+"""Metrics of design §5, defined once.
 
 Retrieval quality: for failed interactions of held-out (val/test) objects, the error between the
 retrieved training object's θ and the true θ (continuous tasks), or the exact-match rate (discrete),
@@ -49,7 +49,7 @@ def retrieval_quality(emb: dict[str, np.ndarray], taus: list[float], continuous:
 
 
 def replans_summary(replans, solved, max_attempts: int) -> dict:
-    """Replans until success (SPEC §5) over trials.
+    """Replans until success (design §5) over trials.
 
     ``replans``: per trial the 0-based index of the successful attempt, M − 1 for an unsolved trial
     (paper-compatible); ``solved``: per trial whether any attempt succeeded. Returns the mean ± s.e.,
@@ -71,7 +71,7 @@ def replans_summary(replans, solved, max_attempts: int) -> dict:
 
 
 def paired_difference(a, b) -> dict:
-    """The paired difference a − b of replans over trials run on the same seeds and θ (SPEC §5).
+    """The paired difference a − b of replans over trials run on the same seeds and θ (design §5).
 
     ``a`` and ``b`` are per-trial replans of two variants, trial i of each on the same scene, so the
     scene-to-scene spread cancels in d_i = a_i − b_i. Returns the mean of d and its standard error
@@ -93,7 +93,7 @@ def paired_difference(a, b) -> dict:
 
 
 def time_to_success(planning_seconds, failed_executions, execute_seconds: float) -> np.ndarray:
-    """Per trial: planning + execution time until the first success (SPEC §6), in seconds.
+    """Per trial: planning + execution time until the first success (design §6), in seconds.
 
     ``planning_seconds``: per trial the planning time of every attempt up to and including the
     successful one (retrieval, refinement, DDIM, upsampling, selection, action decoding, as measured);

@@ -1,4 +1,4 @@
-"""The paper's numbers (SPEC §6), as plain data, for the regenerated tables to print beside ours.
+"""The paper's numbers (design §6), as plain data, for the regenerated tables to print beside ours.
 
 Replans until success, 0-based (first-attempt success = 0), M = 14, 400 trials per task. The paper's
 suite is not ours, so absolute numbers are not comparable; orderings and ratios between methods are.
@@ -51,8 +51,8 @@ SCALING: Final[dict[float, dict[str, float]]] = {
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {
-    "AVDC": {"ddim": 0.777, "flow": 1.564, "total": 2.341},
-    "Ours w/o refine": {"retrieve": 0.487, "ddim": 1.573, "reject": 1.276, "flow": 1.661, "total": 4.997},
+    "AVDC": {"sampler": 0.777, "flow": 1.564, "total": 2.341},
+    "Ours w/o refine": {"retrieve": 0.487, "sampler": 1.573, "reject": 1.276, "flow": 1.661, "total": 4.997},
     "Ours": {"retrieve+refine": 11.876, "total": 16.466},
 }
 """Seconds per replan by component. `total` excludes executing the plan (stated apart: ≈ 25 s)."""

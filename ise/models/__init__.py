@@ -1,6 +1,6 @@
-"""The shared planner / identification video diffusion model (SPEC §2, §4).
+"""The shared planner / identification video diffusion model (design §2, §4).
 
-Three objects (STYLE rule 5): ``unet.VideoUNet`` (the network, tensors in and out),
+Three objects (design §S rule 5): ``unet.VideoUNet`` (the network, tensors in and out),
 ``diffusion.VideoDiffusion`` (cosine schedule, v-target, min-SNR loss, DDIM sampling written out) and
 ``module.VideoDiffusionModule`` (Lightning: optimiser, EMA, logging). ``upsampler`` is the separate
 32² → 128² super-resolution model; ``quality`` measures held-out plans (PSNR / SSIM, sample GIFs),

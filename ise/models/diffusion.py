@@ -4,7 +4,7 @@ Symbols (Ho et al. 2020; Salimans & Ho 2022, "Progressive distillation", §4; Ha
 "Efficient diffusion training via min-SNR weighting"):
 
 - ᾱ_t (``alphas_cumprod``) from the cosine schedule of Nichol & Dhariwal 2021 (diffusers'
-  ``squaredcos_cap_v2``), T = 100 training steps (SPEC §4);
+  ``squaredcos_cap_v2``), T = 100 training steps (design §4);
 - forward process  x_t = √ᾱ_t · x_0 + √(1 − ᾱ_t) · ε;
 - v-target         v   = √ᾱ_t · ε − √(1 − ᾱ_t) · x_0            (Salimans & Ho, eq. 9 in their notation);
 - SNR(t) = ᾱ_t / (1 − ᾱ_t); the min-SNR-γ weight of the v-loss is min(SNR, γ) / (SNR + 1), γ = 5

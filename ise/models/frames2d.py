@@ -10,9 +10,9 @@ which every residual block projects into its own scale and shift:
 
     c = E_task[task] + (W_s · e  if e is given and kept, else  n_null) + E_mode[mode]
 
-There are no pooled tokens: the state reaches every block through one linear map, as in the synthetic
-check ``../shared/experiments/synthetic_conditioning.py`` (where this path learned to place a contact
-from a clean embedding on the 2-core CPU). The task and mode tables start small (N(0, 0.02²)) so that,
+There are no pooled tokens: the state reaches every block through one linear map, as in a synthetic
+check outside this repository (a toy task where this path learned to place a contact from a clean
+embedding on the 2-core CPU; docs/results.md records what the path did on the suite). The task and mode tables start small (N(0, 0.02²)) so that,
 at initialisation, the conditioning vector is not dominated by two random lookups (in the 3D U-Net's
 mean-pooled tokens the N(0, 1) task and mode tokens had 20× the norm of the state's change).
 

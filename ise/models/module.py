@@ -1,6 +1,6 @@
 """Lightning modules: the video diffusion model (optimiser, EMA, mode/embedding dropout) and the upsampler.
 
-Training targets (SPEC §2): *planning* (mode = plan) learns from successful videos, *identification*
+Training targets (design §2): *planning* (mode = plan) learns from successful videos, *identification*
 (mode = identify) from all videos of an object, failures included; both conditioned on the object's
 canonical embedding. A success video is drawn as a planning sample or an identification sample with
 probability ½ each; failures are identification samples. Then, independently, the embedding is
@@ -19,15 +19,24 @@ import torch.nn.functional as F
 from ise.constants import TASKS
 from ise.models import MODE_IDENTIFY, MODE_NULL, MODE_PLAN
 from ise.models.diffusion import VideoDiffusion
+from ise.models.presets import PRESETS
+from ise.params import default
 from ise.models.unet import UNetConfig, make_network
 from ise.models.upsampler import Upsampler
 
 
+def _train(key: str):
+    return default("train", key)
+
+
 class VideoDiffusionModule(L.LightningModule):
-    def __init__(self, unet: dict, lr: float = 1e-4, ema_decay: float = 0.995, p_drop_state: float = 0.5,
-                 p_drop_mode: float = 0.5, num_timesteps: int = 100, sampling_steps: int = 25,
-                 min_snr_gamma: float = 5.0, guidance_scale: float = 0.0, data: dict | None = None,
-                 p_plan: float = 0.5, state_lr_mult: float = 1.0, snr_floor: float = 0.0):
+    def __init__(self, unet: dict, lr: float = PRESETS["default"]["lr"], ema_decay: float = _train("ema_decay"),
+                 p_drop_state: float = _train("p_drop_state"), p_drop_mode: float = _train("p_drop_mode"),
+                 num_timesteps: int = _train("num_timesteps"), sampling_steps: int = _train("sampling_steps"),
+                 min_snr_gamma: float = _train("min_snr_gamma"), guidance_scale: float = _train("guidance_scale"),
+                 data: dict | None = None, p_plan: float = _train("p_plan"),
+                 state_lr_mult: float = _train("state_lr_mult"), snr_floor: float = _train("snr_floor")):
+        """Keyword defaults are the `train` params' (``ise.params.default``; ``lr``: the default preset's)."""
         super().__init__()
         self.save_hyperparameters()
         self.net = make_network(UNetConfig(**unet))
@@ -127,8 +136,8 @@ class VideoDiffusionModule(L.LightningModule):
     def sample(self, first: torch.Tensor, task: torch.Tensor, state: torch.Tensor | None = None,
                state_mask: torch.Tensor | None = None, mode: int = MODE_PLAN,
                generator: torch.Generator | None = None, guidance_scale: float | None = None,
-               use_ema: bool = True, steps: int | None = None, solver: str = "ddim",
-               spacing: str = "leading", guidance_steps: int | None = None,
+               use_ema: bool = True, steps: int | None = None, solver: str = _train("sampling_solver"),
+               spacing: str = _train("sampling_spacing"), guidance_steps: int | None = None,
                net: torch.nn.Module | None = None) -> torch.Tensor:
         """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w).
 
@@ -163,7 +172,7 @@ class VideoDiffusionModule(L.LightningModule):
 class UpsamplerModule(L.LightningModule):
     """Trains the 32² → 128² upsampler on (area-downsampled, ground-truth) frame pairs, L1 loss."""
 
-    def __init__(self, base_channels: int = 32, lr: float = 2e-4):
+    def __init__(self, base_channels: int = _train("sr_base_channels"), lr: float = 2e-4):
         super().__init__()
         self.save_hyperparameters()
         self.net = Upsampler(base_channels)

@@ -1,4 +1,4 @@
-"""Which Lightning precision to train and sample in: bf16 where the hardware runs it fast (SPEC §4); bf16-weight
+"""Which Lightning precision to train and sample in: bf16 where the hardware runs it fast (design §4); bf16-weight
 copies of the networks for sampling and refinement under autocast."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import torch
 
 
 def has_amx() -> bool:
-    """True on CPUs with AMX-BF16 (bf16 autocast is then ~3× faster than fp32, SPEC §4)."""
+    """True on CPUs with AMX-BF16 (bf16 autocast is then ~3× faster than fp32, design §4)."""
     try:
         return "amx_bf16" in Path("/proc/cpuinfo").read_text()
     except OSError:

@@ -1,10 +1,10 @@
-"""First-frame-conditioned 3D U-Net over (b, t, c, h, w) videos (SPEC §4; guided-diffusion style).
+"""First-frame-conditioned 3D U-Net over (b, t, c, h, w) videos (design §4; guided-diffusion style).
 
 Layout: videos are float (b, t, c, h, w) in [−1, 1] at the public entry point; internally (b, c, t, h, w)
 for Conv3d. The network predicts v for the t = 7 future frames given the noisy frames concatenated on
 channels with the first frame (repeated over time), the diffusion timestep and a conditioning vector.
 
-Conditioning (SPEC §4): three tokens — a learned per-task token, one state-embedding token (a linear
+Conditioning (design §4): three tokens — a learned per-task token, one state-embedding token (a linear
 projection of the object's canonical embedding, or a learned null token where there is none or it is
 dropped) and a mode token (plan / identify / null) — are pooled (mean, then an MLP) and added to the
 timestep embedding, as the reference adds its Perceiver-pooled tokens. Convolutions are 3×3×3 (they mix
@@ -28,7 +28,7 @@ from ise.models.guide import StateGuide
 
 @dataclasses.dataclass(frozen=True)
 class UNetConfig:
-    """Sizes of the network. ``paper()``: SPEC §4 (≈125M parameters with a 6144-d state)."""
+    """Sizes of the network. ``paper()``: design §4 (≈125M parameters with a 6144-d state)."""
 
     base_channels: int = 32
     channel_mult: tuple[int, ...] = (1, 2, 2)

@@ -1,4 +1,4 @@
-"""Super-resolution 32² → 128²: predicts a residual over the ×4 upsampled frames (SPEC §4).
+"""Super-resolution 32² → 128²: predicts a residual over the ×4 upsampled frames (design §4).
 
 As the reference's ``UpsampleModel``: 3D convolutions over (c, t, h, w), an input conv, residual
 blocks, two ×2 nearest upsamplings, an output conv, plus a residual bilinear ×4 upsampling of the input.

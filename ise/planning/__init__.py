@@ -1,1 +1,1 @@
-"""Planning modules of SPEC §2: retrieval, refinement, rejection and the replanning loop."""
+"""Planning modules of design §2: retrieval, refinement, rejection and the replanning loop."""

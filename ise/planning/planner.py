@@ -19,7 +19,9 @@ import torch
 
 from ise.data.datamodule import resize_video, to_model, to_uint8
 from ise.encoders import subsample_indices
+from ise.constants import CKPT_FILE
 from ise.models import MODE_PLAN
+from ise.models.checkpoint import load_module
 from ise.models.module import UpsamplerModule, VideoDiffusionModule
 from ise.models.precision import bf16_weights, has_amx
 
@@ -35,17 +37,11 @@ def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None =
     spacing, guidance scale and steps); None samples with the model's own DDIM settings.
     ``cast_weights``: see :class:`Planner`."""
     models_dir = Path(models_dir)
-    ckpt = models_dir / "video" / "last.ckpt"
-    if not ckpt.exists():
-        raise FileNotFoundError(f"video model {ckpt} is missing: run `dvc repro train`")
-    module = VideoDiffusionModule.load_from_checkpoint(ckpt, map_location="cpu").eval()
+    module = load_module(VideoDiffusionModule, models_dir / "video" / CKPT_FILE).eval()
     sr = None
     if upsample:
-        sr_ckpt = models_dir / "upsampler" / "last.ckpt"
-        if not sr_ckpt.exists():
-            raise FileNotFoundError(f"upsampler {sr_ckpt} is missing: run `dvc repro train` (train.sr_steps > 0) "
-                                    "or set evaluate.upsample: false")
-        sr = UpsamplerModule.load_from_checkpoint(sr_ckpt, map_location="cpu").net.eval()
+        sr = load_module(UpsamplerModule, models_dir / "upsampler" / CKPT_FILE,
+                         "run `dvc repro train` (train.sr_steps > 0) or set evaluate.upsample: false").net.eval()
     return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights)
 
 
@@ -81,8 +77,9 @@ class Planner:
 
         Returns:
             ``low`` float (n, 8, 3, r, r) in [−1, 1] (frame 0 = the real first frame); ``frames`` uint8
-            (n, 8, H, W, 3) at the first frame's size (super-resolved or bicubic; frame 0 replaced by
-            the real frame); ``seconds`` {"ddim", "upsample"}.
+            (n, 8, H, W, 3) at the first frame's size (super-resolved, or bicubic when the planner has no
+            upsampler: ``evaluate.upsample: false``; frame 0 replaced by
+            the real frame); ``seconds`` {"sampler", "upsample"}.
         """
         import cv2
 
@@ -97,11 +94,15 @@ class Planner:
         low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
         t1 = time.perf_counter()
         size = first.shape[0]
-        if self.upsampler is not None and size == 4 * self.resolution:
+        if self.upsampler is not None:
+            if size != 4 * self.resolution:
+                raise ValueError(f"the upsampler makes {4 * self.resolution}² plans from {self.resolution}² ones, but the "
+                                 f"scene's frames are {size}²: render the envs at {4 * self.resolution}² or set "
+                                 "evaluate.upsample: false (bicubic upsampling)")
             with autocast(self.bf16):  # (inference only: the bf16 Conv3d *backward* is what aborts)
                 frames = to_uint8(self.upsampler(low).float())
         else:
             frames = np.stack([[cv2.resize(f, (size, size), interpolation=cv2.INTER_CUBIC) for f in v]
                                for v in to_uint8(low)])
         frames[:, 0] = first
-        return {"low": low, "frames": frames, "seconds": {"ddim": t1 - t0, "upsample": time.perf_counter() - t1}}
+        return {"low": low, "frames": frames, "seconds": {"sampler": t1 - t0, "upsample": time.perf_counter() - t1}}

@@ -1,4 +1,4 @@
-"""Refinement (SPEC §2 step 5, optional): optimise the state embedding against an observed failure.
+"""Refinement (design §2 step 5, optional): optimise the state embedding against an observed failure.
 
 With the shared video model frozen in *identification* mode, Adam (lr 1e-3 in the paper) updates only
 the embedding e to lower the diffusion loss of the observed failed interaction(s) x:

@@ -1,4 +1,4 @@
-"""The replanning loop of SPEC §2 for one trial, and the method variants it runs.
+"""The replanning loop of design §2 for one trial, and the method variants it runs.
 
 Per attempt: generate candidates (attempt 0: one plan with the null embedding; later: n plans, each
 conditioned on an embedding from retrieval or refinement, or the null one), select one (rejection
@@ -6,7 +6,7 @@ against the failed-plan buffer B_P, attraction to the best retrieved success vid
 candidate), decode it with the Action Module, execute the scripted controller in the real scene; on
 failure append the plan to B_P and the interaction video to B_I, then update the belief from B_I.
 
-Replans until success (SPEC §5) is the index of the successful attempt; an unsolved trial counts as
+Replans until success (design §5) is the index of the successful attempt; an unsolved trial counts as
 M − 1 and is flagged unsolved.
 
 :func:`run_trials` runs several variants on the same trial (seed, θ). Their attempt 0 is the same
@@ -40,7 +40,7 @@ from ise.planning.step import act, observe
 
 @dataclasses.dataclass(frozen=True)
 class Variant:
-    """A method variant of SPEC §2's table."""
+    """A method variant of design §2's table."""
 
     name: str
     n: int  # candidates per replan (after the first attempt)
@@ -94,6 +94,18 @@ def _seed(*parts: int) -> int:
     return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
 
 
+@dataclasses.dataclass
+class _Attempt:
+    """One executed attempt: its record (``info``), the candidates, the one picked, the planner's output
+    and the executed Step."""
+
+    info: dict
+    candidates: np.ndarray  # (n, 8, 3, r, r) float plans at the diffusion resolution
+    pick: int
+    plan: dict  # Planner.plan's output (frames at the scene's size, seconds)
+    step: object  # ise.planning.step.Step
+
+
 class _Trial:
     """One variant's state within a trial: buffers B_P and B_I, its attempts, its recorded videos."""
 
@@ -103,20 +115,19 @@ class _Trial:
         self.attempts, self.videos = [], []
         self.solved_at = None
 
-    def add(self, ctx: TaskContext, attempt: int, info: dict, cand: np.ndarray, pick: int, out: dict, step,
-            record: bool) -> None:
+    def add(self, ctx: TaskContext, attempt: int, a: _Attempt, record: bool) -> None:
         """Book an executed attempt: its record, and on failure the buffers the next belief reads."""
-        self.attempts.append(info)
+        self.attempts.append(a.info)
         if record:
-            self.videos.append({"candidates": out["frames"], "selected": pick, "execution": step.rollout.frames})
-        if step.rollout.success:
+            self.videos.append({"candidates": a.plan["frames"], "selected": a.pick, "execution": a.step.rollout.frames})
+        if a.step.rollout.success:
             self.solved_at = attempt
             return
-        self.failed_plans.append(cand[pick])
+        self.failed_plans.append(a.candidates[a.pick])
         if self.v.belief == "retrieval":
-            self.failed_videos.append(step.rollout.frames)
+            self.failed_videos.append(a.step.rollout.frames)
         elif self.v.belief == "refine":
-            self.failed_clips.append(ctx.planner.to_model_video(step.rollout.frames))
+            self.failed_clips.append(ctx.planner.to_model_video(a.step.rollout.frames))
 
     def result(self, seed: int, hidden, max_attempts: int) -> dict:
         return {"seed": seed, "hidden": _py(hidden), "solved": self.solved_at is not None,
@@ -124,11 +135,84 @@ class _Trial:
                 "attempts": self.attempts, "videos": self.videos}
 
 
+def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rng, sec: dict,
+            info: dict) -> tuple[np.ndarray | None, int | None]:
+    """The n state vectors variant ``t.v`` conditions attempt k on (None: the null embedding), and the
+    best retrieved object's row (for attraction); seconds and retrieval / refinement facts into sec, info."""
+    if t.v.belief == "retrieval":
+        t0 = time.perf_counter()
+        query = np.stack(t.failed_videos[-1:] if p.retrieval_query == "latest" else t.failed_videos)
+        got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None, scene.mask)
+        info["retrieved_hidden"] = [_py(h) for h in got["hidden"]]
+        sec["retrieve"] = time.perf_counter() - t0
+        return got["states"], got["best_object_row"]
+    if t.v.belief == "refine":
+        t0 = time.perf_counter()
+        init = gaussian_init(ctx.states, 1 if p.refine_shared else n, rng)
+        clips = torch.stack(t.failed_clips[-1:] if p.retrieval_query == "latest" else t.failed_clips)
+        with autocast(ctx.planner.bf16):
+            states, losses = refine_embeddings(ctx.planner.module, clips, TASKS.index(ctx.task), init,
+                                               p.refine_steps, p.refine_lr, p.refine_batch,
+                                               torch.Generator().manual_seed(_seed(seed, k, 2)), net=ctx.planner.net)
+        if p.refine_shared:  # every candidate is conditioned on the one refined embedding
+            states = np.repeat(states, n, axis=0)
+        info["refine_loss"] = [losses[0], losses[-1]] if losses else []
+        sec["refine"] = time.perf_counter() - t0
+        return states, None
+    return None, None
+
+
+def _select(ctx: TaskContext, v: Variant, cand: np.ndarray, t: _Trial, target_row, has_states: bool,
+            info: dict) -> int:
+    """The candidate variant v executes: rejection against B_P, attraction to the target, or the first."""
+    if v.select == "reject" and len(cand) > 1:
+        pick, score = reject(cand, t.failed_plans, ctx.kernel)
+        info["reject_score"] = [float(x) for x in score]
+        return pick
+    if v.select == "attract" and len(cand) > 1 and has_states:
+        pick, score = attract(cand, ctx.canonical_videos[target_row], ctx.kernel)
+        info["attract_distance"] = [float(x) for x in score]
+        return pick
+    return 0
+
+
+def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, frames: str, v: Variant | None, k: int,
+             t: _Trial | None) -> _Attempt:
+    """Attempt k of variant v (v None: attempt 0, the same for every variant): belief, plans, selection,
+    decoding and execution, with seconds by component."""
+    sec: dict = defaultdict(float)
+    info: dict = {"attempt": k}
+    n, states, target_row = (1 if k == 0 else v.n), None, None
+    if k > 0:
+        states, target_row = _belief(ctx, scene, p, seed, k, t, n, np.random.default_rng(_seed(seed, k, 1)), sec, info)
+    out = ctx.planner.plan(scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0))
+    sec.update(out["seconds"])
+    t0 = time.perf_counter()
+    cand = out["low"].numpy()
+    pick = _select(ctx, v, cand, t, target_row, states is not None, info) if k > 0 else 0
+    sec["reject"] = time.perf_counter() - t0
+    step = act(ctx.env, scene, out["frames"][pick], ctx.action_params, frames, calibration=ctx.calibration)
+    sec.update(step.seconds)
+    sec["total"] = sum(x for c, x in sec.items() if c != "execute")  # planning time per replan
+    info.update({"guess": _py(step.guess), "success": bool(step.rollout.success), "n_candidates": n,
+                 "picked": pick, "seconds": dict(sec)})
+    if isinstance(oracle, str):
+        info["guess_correct"] = step.guess == oracle
+    else:
+        info["guess_error"] = float(step.guess) - float(oracle)
+    return _Attempt(info, cand, pick, out, step)
+
+
+def _frames(record: bool, reads_interactions: bool) -> str:
+    """Which execution frames to render: GIFs read every attempt's, retrieval and refinement a failure's."""
+    return "read" if record else ("failed" if reads_interactions else "none")
+
+
 def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidden, record: bool = False
                ) -> dict[str, dict]:
     """One trial per variant: up to ``p.max_attempts`` attempts on the scene of ``seed`` with hidden θ.
 
-    The DDIM noise, retrieval samples and refinement inits are seeded by (seed, attempt), so every
+    The sampler noise, retrieval samples and refinement inits are seeded by (seed, attempt), so every
     variant starts from the same first plan (made once here) and differs only by its modules; a
     variant's trial is the same whichever other variants run beside it.
 
@@ -142,77 +226,23 @@ def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidd
         if v.select == "policy":
             raise ValueError(f"variant {v.name!r} is a trained policy without plans: run it with "
                              "ise.baselines.policy.run_policy_trial")
-    task_idx, env = TASKS.index(ctx.task), ctx.env
     oracle = oracle_guess(ctx.task, hidden)  # for the record only: nothing below reads θ or the oracle
-    scene = observe(env, seed, hidden)
+    scene = observe(ctx.env, seed, hidden)
     trials = {v.name: _Trial(v) for v in variants}
     if len(trials) != len(variants):
         raise ValueError(f"variants must be distinct, got {[v.name for v in variants]}")
-    frames = "read" if record or any(v.reads_interactions for v in variants) else "none"
-
-    def attempt(v: Variant | None, k: int, t: _Trial | None) -> tuple[dict, np.ndarray, int, dict, object]:
-        """Attempt k of variant v (v None: attempt 0, the same for every variant)."""
-        sec = defaultdict(float)
-        rng = np.random.default_rng(_seed(seed, k, 1))
-        info: dict = {"attempt": k}
-        n, states = (1 if k == 0 else v.n), None
-        if k > 0 and v.belief == "retrieval":
-            t0 = time.perf_counter()
-            query = np.stack(t.failed_videos[-1:] if p.retrieval_query == "latest" else t.failed_videos)
-            got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None, scene.mask)
-            states = got["states"]
-            info["retrieved_hidden"] = [_py(h) for h in got["hidden"]]
-            target_row = got["best_object_row"]
-            sec["retrieve"] = time.perf_counter() - t0
-        elif k > 0 and v.belief == "refine":
-            t0 = time.perf_counter()
-            init = gaussian_init(ctx.states, 1 if p.refine_shared else n, rng)
-            clips = torch.stack(t.failed_clips[-1:] if p.retrieval_query == "latest" else t.failed_clips)
-            with autocast(ctx.planner.bf16):
-                states, losses = refine_embeddings(ctx.planner.module, clips, task_idx, init, p.refine_steps,
-                                                   p.refine_lr, p.refine_batch,
-                                                   torch.Generator().manual_seed(_seed(seed, k, 2)),
-                                                   net=ctx.planner.net)
-            if p.refine_shared:  # every candidate is conditioned on the one refined embedding
-                states = np.repeat(states, n, axis=0)
-            info["refine_loss"] = [losses[0], losses[-1]] if losses else []
-            sec["refine"] = time.perf_counter() - t0
-        out = ctx.planner.plan(scene.rgb, task_idx, states, n, _seed(seed, k, 0))
-        sec.update(out["seconds"])
-        t0 = time.perf_counter()
-        cand = out["low"].numpy()
-        pick = 0
-        if k > 0 and v.select == "reject" and n > 1:
-            pick, score = reject(cand, t.failed_plans, ctx.kernel)
-            info["reject_score"] = [float(s) for s in score]
-        elif k > 0 and v.select == "attract" and n > 1 and states is not None:
-            pick, score = attract(cand, ctx.canonical_videos[target_row], ctx.kernel)
-            info["attract_distance"] = [float(s) for s in score]
-        sec["reject"] = time.perf_counter() - t0
-        step = act(env, scene, out["frames"][pick], ctx.action_params,
-                   frames if v is None else ("read" if record or v.reads_interactions else "none"),
-                   calibration=ctx.calibration)
-        sec.update(step.seconds)
-        sec["total"] = sum(x for c, x in sec.items() if c != "execute")  # planning time per replan
-        info.update({"guess": _py(step.guess), "success": bool(step.rollout.success), "n_candidates": n,
-                     "picked": pick, "seconds": dict(sec)})
-        if isinstance(oracle, str):
-            info["guess_correct"] = step.guess == oracle
-        else:
-            info["guess_error"] = float(step.guess) - float(oracle)
-        return info, cand, pick, out, step
-
     if p.max_attempts >= 1:
-        first = attempt(None, 0, None)
+        first = _attempt(ctx, scene, p, seed, oracle, _frames(record, any(v.reads_interactions for v in variants)),
+                         None, 0, None)
         for t in trials.values():
-            info = copy.deepcopy(first[0])
-            info["shared_by"] = len(trials)
-            t.add(ctx, 0, info, *first[1:], record)
+            shared = dataclasses.replace(first, info={**copy.deepcopy(first.info), "shared_by": len(trials)})
+            t.add(ctx, 0, shared, record)
     for t in trials.values():
         for k in range(1, p.max_attempts):
             if t.solved_at is not None:
                 break
-            t.add(ctx, k, *attempt(t.v, k, t), record)
+            t.add(ctx, k, _attempt(ctx, scene, p, seed, oracle, _frames(record, t.v.reads_interactions), t.v, k, t),
+                  record)
     return {name: t.result(seed, hidden, p.max_attempts) for name, t in trials.items()}
 
 

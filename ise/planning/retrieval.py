@@ -1,4 +1,4 @@
-"""Retrieval module: sample a dataset entry close to the latest failed interaction (SPEC §2, step 5).
+"""Retrieval module: sample a dataset entry close to the latest failed interaction (design §2, step 5).
 
 Paper: encode the failed interaction with the context encoder E, compare it with every dataset
 video's feature, and sample entry i with probability
@@ -11,7 +11,7 @@ then return the *canonical embedding* of the sampled entry's object. Symbols: ``
 
 The reference code instead used softmax(0.3 · cos), i.e. it *multiplied* the similarity by its
 "temperature": with cosines in [−1, 1] the best-to-worst probability ratio is at most e^0.6 ≈ 1.8,
-so its retrieval was close to uniform (REFERENCE A§6). τ here divides, as the paper writes it.
+so its retrieval was close to uniform (design §A6). τ here divides, as the paper writes it.
 """
 
 from __future__ import annotations

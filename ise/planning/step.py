@@ -12,7 +12,8 @@ The scene's observation is made once and reused by every attempt on it (the firs
 for every attempt and, by construction of the suite, for every θ). Executions record the video as
 ``EXECUTION_FRAMES`` frames evenly spaced over the episode, of which only ``READ_FRAMES`` are ever
 read (retrieval's F = 8 frames, the model-space clip of refinement, the GIFs: each subsamples 8 of
-16); ``frames="read"`` renders just those, ``"none"`` renders nothing (success only), ``"all"`` all 16.
+16); ``frames="read"`` renders just those, ``"failed"`` those of a failed attempt only (a success's
+video is read by no one unless GIFs are recorded), ``"none"`` nothing (success only), ``"all"`` all 16.
 A consumer that subsamples 8 frames from the 8 read ones gets them unchanged, so its inputs are the
 same as from all 16.
 """
@@ -34,7 +35,7 @@ EXECUTION_FRAMES = 16
 READ_FRAMES = subsample_indices(EXECUTION_FRAMES, 8)
 """The 8 of them that retrieval, refinement and the GIFs read (``subsample_indices(16, 8)``)."""
 
-Frames = Literal["all", "read", "none"]
+Frames = Literal["all", "read", "failed", "none"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,9 +91,9 @@ def execute(env, scene: Scene, guess, frames: Frames = "read"):
     ``frames``: which of the ``EXECUTION_FRAMES`` frames to render (see the module docstring); the
     simulation, hence success and length, does not depend on it.
     """
-    keep = {"all": None, "read": READ_FRAMES, "none": []}[frames]
+    keep = {"all": None, "read": READ_FRAMES, "failed": READ_FRAMES, "none": []}[frames]
     env.reset(seed=scene.seed, options={"hidden": scene.hidden})
-    return rollout(env, guess, n_frames=EXECUTION_FRAMES, keep=keep)
+    return rollout(env, guess, n_frames=EXECUTION_FRAMES, keep=keep, keep_on_success=[] if frames == "failed" else None)
 
 
 def act(env, scene: Scene, plan: np.ndarray, action_params, frames: Frames = "read", calibration=None) -> Step:

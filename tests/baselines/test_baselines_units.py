@@ -113,7 +113,7 @@ def test_the_policy_variants_are_in_the_variant_table_and_run_trial_refuses_them
 
 def test_table1_prints_measured_bc_and_cql_beside_the_papers(tmp_path):
     from ise.constants import TASKS
-    from ise.eval import report
+    from ise.eval import report, tables
 
     for v, mean in (("bc", 9.0), ("cql", 10.0), ("ours", 3.0)):
         for t in TASKS:
@@ -127,9 +127,9 @@ def test_table1_prints_measured_bc_and_cql_beside_the_papers(tmp_path):
     s = report.summarise(results, missing, variants, "ours", None)
     assert s["table1"]["bc"]["all_normalised"] == pytest.approx(3.0) and s["table1"]["cql"]["paper"]["label"] == "CQL"
     assert "CQL" not in s["paper_only"] and "BC" not in s["paper_only"] and "AVDC" in s["paper_only"]
-    md = report.main_markdown(s).splitlines()
+    md = tables.main_markdown(s).splitlines()
     rows = [line.split(" | ")[0] for line in md if line.startswith("| ")]
     assert rows[2:6] == ["| cql", "| paper: CQL", "| bc", "| paper: BC"]
-    assert "| bc | 4 | 9.00 ± 0.50 (50 %) |" in report.main_markdown(s)
-    assert r"paper: BC} & \textit{400} & \textit{10.26 $\pm$ 0.30}" in report.main_latex(s)
-    assert "| bc (5 tasks) | – | – | – | – | – | – | – | 0.010 | 0.001 |" in report.runtime_markdown(s)
+    assert "| bc | 4 | 9.00 ± 0.50 (50 %) |" in tables.main_markdown(s)
+    assert r"paper: BC} & \textit{400} & \textit{10.26 $\pm$ 0.30}" in tables.main_latex(s)
+    assert "| bc (5 tasks) | – | – | – | – | – | – | – | 0.010 | 0.001 |" in tables.runtime_markdown(s)

@@ -42,7 +42,7 @@ def test_subsample_indices_rule():
     assert subsample_indices(8).tolist() == list(range(8))
     assert subsample_indices(1).tolist() == [0] * 8
     assert subsample_indices(3).tolist() == [0, 0, 0, 0, 1, 1, 1, 2]  # repeats when L < n
-    for length in range(1, 300):  # REFERENCE §4 extract_features: floor(i(L-1)/7), i < 7, plus L-1
+    for length in range(1, 300):  # design §A4 extract_features: floor(i(L-1)/7), i < 7, plus L-1
         ref = [int(np.floor(i * (length - 1) / 7)) for i in range(7)] + [length - 1]
         assert subsample_indices(length).tolist() == ref
     assert subsample_indices(10, n=3).tolist() == [0, 4, 9]
@@ -400,3 +400,23 @@ def test_r3m_weights_missing(tmp_path):
     with pytest.raises(WeightsNotFoundError, match="not found") as e:
         make_encoder("r3m", weights=str(tmp_path / "model.pt"))
     assert "gdown" in str(e.value)
+
+
+def test_the_dinov2_rejection_kernel_runs_on_the_replanners_plans_with_tiny_weights(dinov2_dir):
+    # evaluate.reject_kernel: dinov2 builds DinoKernel(make_encoder("dinov2", weights=...)) and calls reject on
+    # the candidates as the replanner holds them: float (n, 8, 3, r, r) in [-1, 1] at the diffusion resolution
+    import torch
+
+    from ise.planning.rejection import DinoKernel, reject
+
+    kernel = DinoKernel(make_encoder("dinov2", weights=str(dinov2_dir)))
+    g = torch.Generator().manual_seed(0)
+    failed = torch.rand(8, 3, 32, 32, generator=g) * 2 - 1
+    other = -failed  # a very different plan
+    cand = torch.stack([failed, other]).numpy()
+    d = kernel(cand, failed[None].numpy())
+    assert d.shape == (2, 1) and d[0, 0] == pytest.approx(0.0, abs=1e-5) and d[1, 0] > 1e-4  # (a tiny random ViT)
+    pick, score = reject(cand, [failed.numpy()], kernel)
+    assert pick == 1 and score[1] > score[0]
+    with pytest.raises(ValueError, match=r"\(n, T, 3, h, w\)"):
+        kernel(np.zeros((2, 8, 32, 32), np.float32), failed[None].numpy())

@@ -190,3 +190,30 @@ def test_even_frames_rerendered_from_recorded_states_match_live_renders(envs):
     assert even.frame_steps[0] == 0 and even.frame_steps[-1] == live.length and len(even.frames) == 6
     for frame, step in zip(even.frames, even.frame_steps):
         assert np.array_equal(frame, live.frames[step]), f"frame at step {step} differs"
+
+
+@pytest.mark.sim
+def test_keep_renders_the_chosen_frames_and_keep_on_success_only_for_a_success():
+    # the evaluation renders 8 of the 16 execution frames of a failure and none of a success's: the
+    # simulation and the frames it renders are those of the full 16-frame rollout
+    env = make_env("open_box")
+    hidden = "lift"
+    good, bad = oracle_guess("open_box", hidden), ("slide" if oracle_guess("open_box", hidden) == "lift" else "lift")
+    keep = [0, 2, 4, 6, 8, 10, 12, 15]
+    for guess in (good, bad):
+        env.reset(seed=7, options={"hidden": hidden})
+        full = rollout(env, guess, n_frames=16)
+        env.reset(seed=7, options={"hidden": hidden})
+        part = rollout(env, guess, n_frames=16, keep=keep, keep_on_success=[])
+        assert (part.success, part.length) == (full.success, full.length)
+        if full.success:
+            assert part.frames.shape[0] == 0 and len(part.frame_steps) == 0
+        else:
+            np.testing.assert_array_equal(part.frames, full.frames[keep])
+            np.testing.assert_array_equal(part.frame_steps, full.frame_steps[keep])
+    assert {rollout_success(env, g, hidden) for g in (good, bad)} == {True, False}
+
+
+def rollout_success(env, guess, hidden) -> bool:
+    env.reset(seed=7, options={"hidden": hidden})
+    return rollout(env, guess, render=False).success

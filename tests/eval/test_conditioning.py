@@ -67,7 +67,7 @@ def test_summary_means_standard_errors_and_paired_differences():
 
 
 def test_the_conditioning_table_shows_each_condition_beside_null():
-    from ise.eval.report import conditioning_markdown, conditioning_table
+    from ise.eval.tables import conditioning_markdown, conditioning_table
 
     recs = [_rec((False, 0.10), (True, 0.00), (True, 0.02)), _rec((False, 0.08), (False, 0.04), (True, 0.01))]
     s = {"push_bar": {**summarise_task(recs, continuous=True), "val": {"gap_own": 0.021, "gap_cross": None}}}

@@ -1,7 +1,13 @@
-"""The evaluate stage keeps finished trials per setting hash: a code change must start afresh."""
+"""The evaluate stage keeps finished trials per setting hash: a code change on a trial's path must start
+afresh, and the hash must come from the same import walk that checks dvc.yaml's deps."""
 
 import importlib.util
+import shutil
 from pathlib import Path
+
+import pytest
+
+from ise.deps import code_sha1, reachable_files
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -13,29 +19,53 @@ def _stage():
     return mod
 
 
-def test_code_hash_follows_the_source_of_the_packages_and_nothing_else(tmp_path):
-    code_sha1 = _stage()._code_sha1
-    (tmp_path / "action" / "tasks").mkdir(parents=True)
-    (tmp_path / "other").mkdir()
-    decoder = tmp_path / "action" / "tasks" / "bars.py"
-    decoder.write_text("MOVE_EPS = 0.01\n")
-    (tmp_path / "action" / "calibration.json").write_text("{}")
-    before = code_sha1("action", root=tmp_path)
-    assert code_sha1("action", root=tmp_path) == before
-
-    (tmp_path / "action" / "__pycache__").mkdir()
-    (tmp_path / "action" / "__pycache__" / "bars.cpython-311.pyc").write_bytes(b"\0")
-    (tmp_path / "other" / "x.py").write_text("y = 1\n")
-    assert code_sha1("action", root=tmp_path) == before  # caches and other packages do not count
-
-    decoder.write_text("MOVE_EPS = 0.02\n")
-    assert code_sha1("action", root=tmp_path) != before
-    decoder.write_text("MOVE_EPS = 0.01\n")
-    (tmp_path / "action" / "calibration.json").write_text('{"push_bar": 1}')
-    assert code_sha1("action", root=tmp_path) != before
+@pytest.fixture()
+def repo_copy(tmp_path):
+    """A copy of the package and its pyproject (package data) to edit without touching the checkout."""
+    shutil.copytree(ROOT / "ise", tmp_path / "ise", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    return tmp_path
 
 
-def test_the_real_packages_hash():
-    code_sha1 = _stage()._code_sha1
-    h = code_sha1("action", "planning")
-    assert len(h) == 40 and h != code_sha1("action")
+def test_touching_distances_changes_the_video_and_policy_trial_hashes(repo_copy):
+    stage = _stage()
+    video, policy = stage.VIDEO_TRIAL_CODE, stage.POLICY_TRIAL_CODE
+    before = code_sha1(video, root=repo_copy), code_sha1(policy, root=repo_copy)
+    assert before == (code_sha1(video, root=repo_copy), code_sha1(policy, root=repo_copy))  # deterministic
+    distances = repo_copy / "ise" / "distances.py"
+    distances.write_text(distances.read_text() + "\n# an edit\n")
+    after = code_sha1(video, root=repo_copy), code_sha1(policy, root=repo_copy)
+    assert after[0] != before[0] and after[1] != before[1]
+
+
+def test_the_hash_follows_plugin_modules_and_package_data_and_ignores_unreached_files(repo_copy):
+    video = _stage().VIDEO_TRIAL_CODE
+    before = code_sha1(video, root=repo_copy)
+    files = {p.relative_to(repo_copy).as_posix() for p in reachable_files(*(repo_copy / e for e in video),
+                                                                           root=repo_copy)}
+    # per-task decoders are imported by pkgutil discovery, not by name: the walk must still reach them
+    assert {"ise/action/tasks/push_bar.py", "ise/action/calibration.json", "ise/distances.py"} <= files
+    assert "ise/eval/report.py" not in files and "ise/train.py" not in files
+    (repo_copy / "ise" / "eval" / "report.py").write_text("# not on a trial's path\n")
+    (repo_copy / "ise" / "action" / "__pycache__").mkdir(exist_ok=True)
+    (repo_copy / "ise" / "action" / "__pycache__" / "x.pyc").write_bytes(b"\0")
+    assert code_sha1(video, root=repo_copy) == before
+    decoder = repo_copy / "ise" / "action" / "tasks" / "push_bar.py"
+    decoder.write_text(decoder.read_text() + "\n")
+    assert code_sha1(video, root=repo_copy) != before
+
+
+def test_the_video_setting_takes_the_dinov2_kernel_weights(tmp_path):
+    from ise.params import load_section
+
+    stage = _stage()
+    p = load_section(ROOT / "params.yaml", "evaluate").model_copy(update={"reject_kernel": "dinov2", "upsample": False})
+    action = load_section(ROOT / "params.yaml", "action")
+    (tmp_path / "video").mkdir()
+    (tmp_path / "video" / "last.ckpt").write_bytes(b"a model")
+    setting = stage._video_setting(p, action, tmp_path, weights="/weights/dinov2-small")
+    assert setting["reject_weights"] == "/weights/dinov2-small"
+    other = stage._video_setting(p, action, tmp_path, weights="/weights/dinov2-base")
+    assert stage._state_dir(tmp_path / "s", setting) != stage._state_dir(tmp_path / "s", other)
+    l2 = stage._video_setting(p.model_copy(update={"reject_kernel": "l2"}), action, tmp_path, weights="/w")
+    assert "reject_weights" not in l2

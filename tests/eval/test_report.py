@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ise.constants import TASKS
-from ise.eval import paper, report
+from ise.eval import figures, paper, report, tables
 
 ROOT = Path(__file__).resolve().parents[2]
 M = 14
@@ -40,7 +40,7 @@ def fake_record(variant: str, task: str, replans: list[int], seconds: dict[str, 
         "success_rate": float(solved.mean()), "unsolved": int((~solved).sum()),
         "replans": r.tolist(), "solved": solved.tolist(),
         "success_within_k": [float(((r <= k) & solved).mean()) for k in range(M)],
-        "seconds_per_replan": seconds or {"retrieve": 0.1, "refine": 0.0, "ddim": 0.5, "upsample": 0.2,
+        "seconds_per_replan": seconds or {"retrieve": 0.1, "refine": 0.0, "sampler": 0.5, "upsample": 0.2,
                                           "reject": 0.3, "action": 0.4, "execute": 2.0, "total": 1.5},
         "seconds_per_trial": 10.0, "n_candidates": 2,
     }
@@ -76,7 +76,7 @@ def test_normalised_overall_is_the_mean_over_tasks_of_the_ratio_to_the_reference
     assert s["ratio"]["measured"]["push_bar"] == pytest.approx(1.5)
     assert s["ratio"]["measured"]["all"] == pytest.approx(1.9)
     assert s["ratio"]["paper"]["all"] == pytest.approx(1.31)
-    md = report.main_markdown(s)
+    md = tables.main_markdown(s)
     assert "| avdc | 3 | 3.00 ± 0.58 (100 %) | 4.00 ± 0.58 (100 %) |" in md
     assert "| paper: AVDC | 400 | 6.83 ± 0.27 |" in md and "| paper: CQL | 400 |" in md
     assert "1.90 |" in md
@@ -87,12 +87,12 @@ def test_missing_files_show_a_dash_and_are_listed_never_filled_in(eval_dir):
     assert s["table1"]["ours_refine"]["tasks"]["open_box"] is None
     assert s["table1"]["ours_refine"]["all_normalised"] is None  # four tasks are not the paper's overall
     assert s["missing"] == ["ours_refine/open_box.json"] + [f"ours_no_retrieval/{t}.json" for t in TASKS]
-    md = report.main_markdown(s)
+    md = tables.main_markdown(s)
     row = next(line for line in md.splitlines() if line.startswith("| ours_refine |"))
     assert row.split(" | ")[5] == report.MISSING and row.endswith(f"| {report.MISSING} |")
     assert "- `ours_refine/open_box.json`" in md
     assert s["runtime"]["ours_no_retrieval"]["measured"] is None
-    assert "ours_no_retrieval (0 tasks) | –" in report.runtime_markdown(s)
+    assert "ours_no_retrieval (0 tasks) | –" in tables.runtime_markdown(s)
 
 
 def test_load_results_rejects_a_file_in_the_wrong_place(tmp_path):
@@ -116,20 +116,20 @@ def test_information_floor_bisects_the_span_of_correct_guesses():
 def test_runtime_averages_components_over_tasks_beside_the_paper(tmp_path):
     d = tmp_path / "eval"
     for task, ddim in zip(TASKS[:2], (1.0, 3.0)):
-        sec = {"retrieve": 0.0, "refine": 0.0, "ddim": ddim, "upsample": 0.0, "reject": 0.0, "action": 1.0,
+        sec = {"retrieve": 0.0, "refine": 0.0, "sampler": ddim, "upsample": 0.0, "reject": 0.0, "action": 1.0,
                "execute": 5.0, "total": ddim + 1.0}
         write(d, fake_record("avdc", task, [1, 2], sec))
     s = summary_of(d, variants=("avdc",))
     m = s["runtime"]["avdc"]["measured"]
-    assert (m["ddim"], m["execute"], m["total"], m["total_over_avdc"]) == pytest.approx((2.0, 5.0, 3.0, 1.0))
+    assert (m["sampler"], m["execute"], m["total"], m["total_over_avdc"]) == pytest.approx((2.0, 5.0, 3.0, 1.0))
     assert m["per_attempt"] == pytest.approx(8.0)  # planning 3 + execution 5
-    assert s["runtime"]["avdc"]["paper"] == {"label": "AVDC", "ddim": 0.777, "action": 1.564, "total": 2.341,
+    assert s["runtime"]["avdc"]["paper"] == {"label": "AVDC", "sampler": 0.777, "action": 1.564, "total": 2.341,
                                              "total_over_avdc": 1.0}
-    assert "| paper: AVDC | – | – | – | 0.777 |" in report.runtime_markdown(s)
+    assert "| paper: AVDC | – | – | – | 0.777 |" in tables.runtime_markdown(s)
 
 
 def test_latex_is_balanced_and_escaped(eval_dir):
-    tex = report.main_latex(summary_of(eval_dir, variants=("avdc", "ours", "ours_refine", "attract")))
+    tex = tables.main_latex(summary_of(eval_dir, variants=("avdc", "ours", "ours_refine", "attract")))
     assert tex.count("{") == tex.count("}")
     assert r"\begin{tabular}" in tex and tex.rstrip().endswith(r"\end{tabular}")
     body = [line for line in tex.splitlines() if line.endswith(r"\\")]
@@ -157,18 +157,18 @@ def _pixels_of(path: Path, colour: str) -> int:
 def test_plot_draws_a_curve_per_variant_and_task(eval_dir, tmp_path):
     s = summary_of(eval_dir)
     path = tmp_path / "success_within_k.png"
-    report.plot_success_within_k(s, path)
+    figures.plot_success_within_k(s, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    counts = [_pixels_of(path, c) for c in report.VARIANT_COLOURS[:3]]
+    counts = [_pixels_of(path, c) for c in figures.VARIANT_COLOURS[:3]]
     assert min(counts) > 500, counts  # each variant's lines are drawn (ours_refine: on 4 of the 5 panels)
     empty = summary_of(eval_dir)
     empty["success_within_k"] = {v: {} for v in empty["variants"]}
-    report.plot_success_within_k(empty, tmp_path / "empty.png")
-    assert max(_pixels_of(tmp_path / "empty.png", c) for c in report.VARIANT_COLOURS[:3]) < 20
+    figures.plot_success_within_k(empty, tmp_path / "empty.png")
+    assert max(_pixels_of(tmp_path / "empty.png", c) for c in figures.VARIANT_COLOURS[:3]) < 20
     one = summary_of(eval_dir)
     one["success_within_k"]["ours_refine"] = {"push_bar": one["success_within_k"]["ours_refine"]["push_bar"]}
-    report.plot_success_within_k(one, tmp_path / "one.png")
-    assert 0 < _pixels_of(tmp_path / "one.png", report.VARIANT_COLOURS[2]) < counts[2] / 2
+    figures.plot_success_within_k(one, tmp_path / "one.png")
+    assert 0 < _pixels_of(tmp_path / "one.png", figures.VARIANT_COLOURS[2]) < counts[2] / 2
 
 
 def test_paired_difference_over_the_shared_trials_with_a_sign_test(tmp_path):
@@ -191,11 +191,11 @@ def test_paired_difference_over_the_shared_trials_with_a_sign_test(tmp_path):
     (pair,) = s["paired"]
     assert pair["a"] == "avdc" and pair["tasks"]["push_bar"]["n"] == 6
     assert pair["tasks"]["push_bar"]["mean"] == pytest.approx(23 / 6)
-    md = report.main_markdown(s)
+    md = tables.main_markdown(s)
     assert "| avdc | 8 |" in md and "| ours | 6 |" in md
     assert "| avdc − ours (paired) | 6 | +3.83 ± 1.72 * |" in md
     assert "| avdc − ours | +3.83 ± 1.72 * (n 6: 5+ 0− 1=, p 0.062) |" in md
-    assert r"avdc $-$ ours (paired)" in report.main_latex(s)
+    assert r"avdc $-$ ours (paired)" in tables.main_latex(s)
     assert "| ours < avdc per task | yes * | yes * |" in md
     assert "ours < ours_refine < avdc overall (normalised): –" in md  # ours_refine not evaluated here
     write(d, fake_record("ours", "push_bar", [3, 4, 2, 1, 2, 1], seed_start=300_000))
@@ -208,7 +208,7 @@ def test_time_to_first_success_beside_the_papers_push_bar_figures(eval_dir):
     cell = s["time_to_success"]["ours_refine"]["tasks"]["push_bar"]  # replans 0, 2, 13 (the last unsolved)
     assert cell["censored"] and cell["mean"] == pytest.approx(np.mean([1.5, 4.5 + 50, 21 + 350]))
     assert s["time_to_success"]["avdc"]["paper"] == {"label": "AVDC", "tasks": {"push_bar": 186.5}}
-    md = report.runtime_markdown(s)
+    md = tables.runtime_markdown(s)
     assert "| paper: AVDC | 186.5 | – |" in md and "| paper: Ours | 176.8 |" in md
     row = next(line for line in md.splitlines() if line.startswith("| ours_refine | ≥ "))
     assert row.split(" | ")[4] == report.MISSING  # open_box missing

@@ -253,14 +253,15 @@ def test_guided_sampling_in_one_batched_call_equals_separate_calls():
     m = VideoDiffusionModule(unet, guidance_scale=1.5, sampling_steps=4).eval()
     _randomised(m.ema)
     _, first, task, state = _batch(b=2)
-    batched = m.sample(first, task, state, None, MODE_PLAN, generator=torch.Generator().manual_seed(3))
+    batched = m.sample(first, task, state, None, MODE_PLAN, generator=torch.Generator().manual_seed(3),
+                       solver="ddim", spacing="leading")  # as the hand-written loop below
     net, modes = m.ema, torch.full((2,), MODE_PLAN)
     separate = m.diffusion.sample(lambda x, t: net(x, first, t, task, state, None, modes), batched.shape,
                                   torch.Generator().manual_seed(3), "cpu",
                                   lambda x, t: net(x, first, t, task, None, None, modes), 1.5)
     assert torch.allclose(batched, separate, atol=1e-4)
     unguided = m.sample(first, task, state, None, MODE_PLAN, generator=torch.Generator().manual_seed(3),
-                        guidance_scale=0.0)
+                        guidance_scale=0.0, solver="ddim", spacing="leading")
     # guidance changes the plan, by far more than batching's rounding
     assert (batched - unguided).abs().max() > 10 * (batched - separate).abs().max()
 

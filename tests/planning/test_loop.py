@@ -61,7 +61,10 @@ def _tiny_module(state_dim: int = 4):
     torch.manual_seed(0)
     unet = {"base_channels": 8, "channel_mult": (1, 2), "num_res_blocks": 1, "attention_levels": (1,),
             "state_dim": state_dim, "cond_dim": 16, "n_tasks": 5}
-    m = VideoDiffusionModule(unet, sampling_steps=3, data={"state": "pca", "encoder": "pixels", "resolution": 16})
+    # the loop's mechanics on a tiny random model: no guidance (one network call per step) and the plain
+    # min-SNR weighting the refinement tests were written for (the library defaults are the trained recipe's)
+    m = VideoDiffusionModule(unet, sampling_steps=3, data={"state": "pca", "encoder": "pixels", "resolution": 16},
+                             guidance_scale=0.0, snr_floor=0.0)
     for p in m.ema.parameters():  # random weights everywhere, so the embedding changes the output
         if p.ndim > 1:
             torch.nn.init.normal_(p, std=0.05)

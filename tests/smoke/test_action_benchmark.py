@@ -29,7 +29,7 @@ def _run(args, tmp_path):
 def test_action_benchmark_measures_and_refits_one_task(tmp_path):
     params = yaml.safe_load((ROOT / "tests" / "params_smoke.yaml").read_text())
     params["collect"]["tasks"] = [TASK]
-    params["action"]["tasks"] = [TASK]
+    params["action_bench"]["tasks"] = [TASK]
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     raw = tmp_path / "raw"
     _run(["stages/collect.py", "--params", str(tmp_path / "params.yaml"), "--out", str(raw),

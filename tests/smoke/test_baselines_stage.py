@@ -58,7 +58,7 @@ def test_baselines_then_evaluate_and_report(tiny_data, smoke_params, tmp_path):
         for task in TASKS:
             r = json.loads((tmp_path / "eval" / variant / f"{task}.json").read_text())
             assert r["n_trials"] == 2 and 0 <= r["replans_mean"] <= 1 and r["variant"] == variant
-            assert r["seconds_per_replan"]["policy"] > 0 and r["seconds_per_replan"]["ddim"] == 0
+            assert r["seconds_per_replan"]["policy"] > 0 and r["seconds_per_replan"]["sampler"] == 0
     (setting,) = (tmp_path / "eval_state").iterdir()
     assert json.loads((setting / "params.json").read_text())["kind"] == "policy"
     runs = client.search_runs([client.get_experiment_by_name("evaluate-smoke").experiment_id])

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +69,46 @@ def test_collect_then_encode(tmp_path):
     exp = client.get_experiment_by_name("train-smoke")
     assert len(client.search_runs([exp.experiment_id])) == 1
     assert any(a.path == "samples" for a in client.list_artifacts(run_id.strip()))
+    run = client.get_run(run_id.strip())
+    assert run.info.status == "FINISHED" and run.info.run_name.startswith("train default: unet3d")
+
+    # train.devices: 2 with strategy: ddp on CPU (gloo, two processes): rank 0 writes the model, metrics and run
+    ddp_params, ddp_models, ddp_metrics = tmp_path / "params_ddp.yaml", tmp_path / "models_ddp", tmp_path / "ddp.json"
+    ddp_params.write_text((ROOT / "tests/params_smoke.yaml").read_text()
+                          .replace("  devices: auto", "  devices: 2").replace("  strategy: auto", "  strategy: ddp")
+                          .replace("mlflow_experiment: train-smoke", "mlflow_experiment: train-smoke-ddp"))
+    _run(["stages/train.py", "--params", str(ddp_params), "--raw", str(raw), "--embeddings", str(emb),
+          "--out", str(ddp_models), "--metrics", str(ddp_metrics)], tmp_path)
+    assert json.loads(ddp_metrics.read_text())["steps"] == 6 and (ddp_models / "video" / "last.ckpt").exists()
+    (ddp_run,) = client.search_runs([client.get_experiment_by_name("train-smoke-ddp").experiment_id])
+    assert ddp_run.info.status == "FINISHED"
+    assert ddp_run.info.run_id == (ddp_models / "video" / "mlflow_run_id").read_text().strip()
+
+    # a train stopped by SIGTERM (a kill, DVC on Ctrl-C) ends its MLflow run KILLED, not RUNNING
+    long_params, kill_models = tmp_path / "params_long.yaml", tmp_path / "models_kill"
+    long_params.write_text((ROOT / "tests/params_smoke.yaml").read_text().replace("  max_steps: 6", "  max_steps: 5000")
+                           .replace("mlflow_experiment: train-smoke", "mlflow_experiment: train-smoke-kill"))
+    env = {**os.environ, "MUJOCO_GL": "egl", "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path}/mlflow.db"}
+    proc = subprocess.Popen([sys.executable, "stages/train.py", "--params", str(long_params), "--raw", str(raw),
+                             "--embeddings", str(emb), "--out", str(kill_models), "--metrics", str(tmp_path / "k.json")],
+                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while not (kill_models / "video" / "last.ckpt").exists():  # training is under way (first checkpoint: step 2)
+        assert proc.poll() is None and time.monotonic() < deadline, "the long train run did not start"
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) != 0
+    killed = client.get_run((kill_models / "video" / "mlflow_run_id").read_text().strip())
+    assert killed.info.status == "KILLED"
+
+    # a corrupt checkpoint is named with its fix, as a missing one is
+    bad = tmp_path / "models_bad"
+    shutil.copytree(models, bad)
+    (bad / "video" / "last.ckpt").write_bytes(np.random.default_rng(0).bytes(1000))
+    res = _run(["stages/conditioning.py", "--params", "tests/params_smoke.yaml", "--models", str(bad), "--embeddings",
+                str(emb), "--raw", str(raw), "--train-metrics", str(metrics), "--out", str(tmp_path / "c_bad")],
+               tmp_path, check=False)
+    assert res.returncode != 0 and "last.ckpt is unreadable" in res.stderr and "dvc repro train" in res.stderr
 
     # the conditioning measurement on the tiny model: fresh layouts, three embeddings, executed
     cond = tmp_path / "conditioning"
@@ -93,7 +136,7 @@ def test_collect_then_encode(tmp_path):
             r = json.loads((tmp_path / "eval" / variant / f"{task}.json").read_text())
             assert r["n_trials"] == trials[variant] and 0 <= r["replans_mean"] <= 1 and len(r["success_within_k"]) == 2
             assert r["seeds"] == list(range(200000, 200000 + trials[variant]))
-            assert r["seconds_per_replan"]["ddim"] > 0 and r["seconds_per_replan"]["execute"] > 0
+            assert r["seconds_per_replan"]["sampler"] > 0 and r["seconds_per_replan"]["execute"] > 0
             assert r["time_to_success_mean"] >= 25.0 * (1 - r["success_rate"])
     (setting,) = (tmp_path / "eval_state").iterdir()
     lines = (setting / "ours" / "push_bar.jsonl").read_text().splitlines()

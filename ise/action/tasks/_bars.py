@@ -17,7 +17,7 @@ import numpy as np
 
 from ise.action.decoder import PlanInputs
 from ise.action.geometry import lift, ray_plane
-from ise.action.tracking import Track, track_body
+from ise.action.track import Track, track_body
 from ise.params import ActionParams
 
 MOVE_EPS = 0.01

@@ -10,7 +10,7 @@ import numpy as np
 
 from ise.action.calibration import ThresholdReadout
 from ise.action.decoder import PlanInputs, TaskDecoder
-from ise.action.tracking import Track, track_body
+from ise.action.track import Track, track_body
 from ise.params import ActionParams
 
 READOUT = ThresholdReadout(feature="lift_score", motion="lid_motion", wrist="wrist_lift_score", still=0.02)

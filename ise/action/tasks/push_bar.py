@@ -9,7 +9,7 @@ import numpy as np
 from ise.action.calibration import LinearReadout
 from ise.action.decoder import PlanInputs, TaskDecoder
 from ise.action.tasks._bars import read_contact
-from ise.action.tracking import Track
+from ise.action.track import Track
 from ise.params import ActionParams
 
 

@@ -25,7 +25,7 @@ from ise.action.calibration import LinearReadout, Precise
 from ise.action.decoder import N_PLAN_FRAMES, PlanInputs, TaskDecoder
 from ise.action.flow import sample_points, track_points
 from ise.action.geometry import facing_plane, ray_plane
-from ise.action.tracking import Track, track_body
+from ise.action.track import Track, track_body
 from ise.params import ActionParams
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from ise.action.calibration import ThresholdReadout
 from ise.action.decoder import PlanInputs, TaskDecoder
 from ise.action.geometry import facing_plane, lift, ray_plane
-from ise.action.tracking import Track, track_body
+from ise.action.track import Track, track_body
 from ise.params import ActionParams
 
 LEVER_MIN_RADIUS = 0.05

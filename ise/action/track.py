@@ -1,6 +1,6 @@
-"""The AVDC tracker: a body's mask in the real first frame → its subgoals through a plan (SPEC §2 step 3).
+"""The AVDC tracker: a body's mask in the real first frame → its subgoals through a plan (design §2 step 3).
 
-The recipe of AVDC's ``get_transforms`` (REFERENCE B§2.6–7, A§10), with classical flow in place of GMFlow:
+The recipe of AVDC's ``get_transforms`` (design §B2.6–7, §A10), with classical flow in place of GMFlow:
 
 1. sample points in the body's first-frame mask and lift them to 3D with the real first frame's metric
    depth and the camera matrix (:func:`ise.action.geometry.lift`);
@@ -38,7 +38,7 @@ class Track:
 
 def _medoid(uv: np.ndarray, mask: np.ndarray, depth: np.ndarray, cmat: np.ndarray, radius: float = 3.0) -> np.ndarray:
     """AVDC's grasp point: the 2D medoid of the samples, lifted with the median depth of the mask
-    pixels within ``radius`` px (REFERENCE B§2.6: 5 px at 480×640)."""
+    pixels within ``radius`` px (design §B2.6: 5 px at 480×640)."""
     m = uv[int(np.argmin(np.linalg.norm(uv[:, None] - uv[None], axis=-1).sum(1)))]
     v, u = np.nonzero(mask)
     near = (u - m[0]) ** 2 + (v - m[1]) ** 2 <= radius**2

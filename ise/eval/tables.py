@@ -1,0 +1,303 @@
+"""The report's tables as text: Table 1 (Markdown and LaTeX), the runtime table, the conditioning table.
+
+Every function formats a dict computed elsewhere (:func:`ise.eval.report.summarise`, the conditioning
+stage's summary) and computes nothing itself; captions say how the numbers were obtained.
+"""
+
+from __future__ import annotations
+
+
+from ise.constants import CONDITIONS, REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE
+from ise.eval import paper
+from ise.eval.report import MISSING, RUNTIME_COLUMNS
+
+
+def _num(x: float | None, fmt: str = "{:.2f}") -> str:
+    return MISSING if x is None else fmt.format(x)
+
+
+def _pm(mean: float, sem: float | None, pm: str) -> str:
+    return f"{mean:.2f}" if sem is None else f"{mean:.2f}{pm}{sem:.2f}"
+
+
+SEPARATED = "*"
+"""Mark of a paired difference separated from 0 at 2 standard errors."""
+
+
+def _trials(cells) -> str:
+    """The T column: the trials per cell of a row (a range where its tasks differ)."""
+    n = sorted({c["n_trials"] for c in cells if c is not None})
+    return MISSING if not n else str(n[0]) if len(n) == 1 else f"{n[0]}–{n[-1]}"
+
+
+def _diff(d: dict | None, pm: str) -> str:
+    if d is None:
+        return MISSING
+    return f"{d['mean']:+.2f}{pm}{d['sem']:.2f}{' ' + SEPARATED if d['separated'] else ''}"
+
+
+def _rows(s: dict, pm: str, pct: str) -> list[list[str]]:
+    """Table 1 body: per variant its row and the paper's, the first paired difference, paper-only
+    methods, then the floor. Columns: variant, T, one per task, all (normalised)."""
+    rows = []
+    for v, r in s["table1"].items():
+        cells = [MISSING if c is None
+                 else f"{_pm(c[REPLANS_MEAN], c[REPLANS_SEM], pm)} ({100 * c[SUCCESS_RATE]:.0f}{pct})"
+                 for c in r["tasks"].values()]
+        rows.append([v, _trials(r["tasks"].values()), *cells, _num(r["all_normalised"])])
+        if r["paper"] is not None:
+            p = r["paper"]
+            rows.append([f"paper: {p['label']}", str(paper.TRIALS_PER_TASK),
+                         *(_pm(*p["tasks"][t], pm) for t in s["tasks"]), _num(p["all_normalised"])])
+    for d in s["paired"][:1]:
+        diffs = d["tasks"].values()
+        pairs = [None if x is None else {"n_trials": x["n"]} for x in diffs]
+        rows.append([f"{d['a']} − {d['b']} (paired)", _trials(pairs), *(_diff(x, pm) for x in diffs), ""])
+    for m, p in s["paper_only"].items():
+        rows.append([f"paper: {m}", str(paper.TRIALS_PER_TASK), *(_pm(*p["tasks"][t], pm) for t in s["tasks"]),
+                     _num(p["all_normalised"])])
+    rows.append(["information floor", "", *(_num(s["floor"][t]["floor"]) for t in s["tasks"]), ""])
+    return rows
+
+
+def _paired_rows(s: dict) -> list[list[str]]:
+    rows = []
+    for d in s["paired"]:
+        cells = [MISSING if x is None else
+                 f"{_diff(x, ' ± ')} (n {x['n']}: {x['n_pos']}+ {x['n_neg']}− {x['n_zero']}=, p {x['sign_test_p']:.2g})"
+                 for x in d["tasks"].values()]
+        rows.append([f"{d['a']} − {d['b']}", *cells])
+    return rows
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = [header, ["---"] * len(header), *rows]
+    return "\n".join("| " + " | ".join(line) + " |" for line in lines) + "\n"
+
+
+def _missing_md(missing: list[str]) -> str:
+    if not missing:
+        return "All evaluation files present.\n"
+    return "Missing evaluation files (their cells show –):\n\n" + "".join(f"- `{m}`\n" for m in missing)
+
+
+def _trials_note(s: dict) -> str:
+    cells = [c for r in s["table1"].values() for c in r["tasks"].values() if c is not None]
+    n = sorted({c["n_trials"] for c in cells})
+    m = sorted({c["max_attempts"] for c in cells})
+    return (f"Ours: n = {', '.join(map(str, n)) or MISSING} trials per cell, M = {', '.join(map(str, m)) or MISSING}; "
+            f"paper: {paper.TRIALS_PER_TASK} trials per task, M = 14.")
+
+
+def main_markdown(s: dict) -> str:
+    """`main.md`: Table 1 with T, the paper's rows and the first paired difference; every paired
+    difference with its sign test; the AVDC / Ours ratio; the floor's inputs; what is missing."""
+    header = ["variant", "T", *(t.replace("_", " ") for t in s["tasks"]), "all (normalised)"]
+    num, den = s["ratio"]["pair"]
+    ratio_rows = [[src, *(_num(s["ratio"][src][t]) for t in [*s["tasks"], "all"])] for src in ("measured", "paper")]
+    floor_rows = [[t.replace("_", " "), _num(f["range"], "{:.4g}"), _num(f["band"], "{:.4g}"), _num(f["floor"])]
+                  for t, f in s["floor"].items()]
+    return "\n".join([
+        "# Table 1: replans until success",
+        "",
+        "Mean ± standard error over trials (0-based: first-attempt success = 0; an unsolved trial counts "
+        "M − 1), success rate within M in brackets. `paper:` rows are the paper's Table 1 (Attract: its "
+        f"ablation table). All (normalised): mean over tasks of mean / `{s['reference']}` mean. T: trials "
+        "per cell (trial i has the same seed and θ for every variant). An unsolved trial's M − 1 is a "
+        "censored count (it would have needed more), so a mean with unsolved trials is a lower bound. "
+        + _trials_note(s) + _paired_note(s),
+        "",
+        _md_table(header, _rows(s, " ± ", " %")),
+        "## Paired differences of replans (same seeds and θ)",
+        "",
+        "Per task, over the trials both variants ran: mean of d_i = a_i − b_i ± its standard error, "
+        f"{SEPARATED} where |mean| > 2 s.e.; n pairs, how many d_i are positive / negative / zero, and "
+        "the exact two-sided sign test's p. A negative difference means a needs fewer replans than b.",
+        "",
+        _md_table(["a − b", *(t.replace("_", " ") for t in s["tasks"])], _paired_rows(s)) if s["paired"]
+        else "No pair has both variants in report.variants.\n",
+        _claims_md(s),
+        f"## Ratio {num} / {den} per task",
+        "",
+        "Our suite is our own implementation: the orderings and ratios between methods are what we compare.",
+        "",
+        _md_table(["source", *(t.replace("_", " ") for t in s["tasks"]), "all"], ratio_rows),
+        "## Information floor (design §5)",
+        "",
+        "Two-mode tasks: 0.5. Continuous tasks: log2(R / w), bisection with sign feedback; R = span of "
+        "correct guesses over the evaluation θ range, w = width of the calibrated tolerance band "
+        "(guess units).",
+        "",
+        _md_table(["task", "R", "w", "floor"], floor_rows),
+        _missing_md(s["missing"]),
+    ])
+
+
+CLAIMS = (("ours < avdc per task", ("avdc", "ours")), ("retrieval helps", ("ours_no_retrieval", "ours")),
+          ("rejection helps", ("ours_no_rejection", "ours")))
+"""design §6's per-task ordering claims, each read off the paired difference (worse − better) of a pair."""
+
+
+def _claim(d: dict | None) -> str:
+    if d is None:
+        return MISSING
+    if d["mean"] > 0:
+        return f"yes {SEPARATED}" if d["separated"] else "in the mean"
+    return "no, reversed " + SEPARATED if d["separated"] else "no"
+
+
+def _claims_md(s: dict) -> str:
+    """design §6's claims as the tables above show them (no number of its own)."""
+    by_pair = {(d["a"], d["b"]): d for d in s["paired"]}
+    rows = [[name, *(_claim(by_pair[pair]["tasks"][t]) for t in s["tasks"])]
+            for name, pair in CLAIMS if pair in by_pair]
+    overall = {v: s["table1"][v]["all_normalised"] for v in ("ours", "ours_refine", "avdc") if v in s["table1"]}
+    order = ("ours < ours_refine < avdc overall (normalised): "
+             + (" < ".join(sorted(overall, key=overall.get)) + " measured" if None not in overall.values()
+                and len(overall) == 3 else MISSING))
+    table = _md_table(["claim", *(t.replace("_", " ") for t in s["tasks"])], rows) if rows else ""
+    return "\n".join([
+        "## design §6's claims, as measured",
+        "",
+        f"From the paired differences: `yes {SEPARATED}` = the claimed ordering, separated at 2 s.e.; `in the "
+        "mean` = the claimed ordering, not separated; `no` = not the claimed ordering (`reversed *`: the "
+        "opposite, separated).",
+        "",
+        table + order,
+        "",
+    ])
+
+
+def _paired_note(s: dict) -> str:
+    if not s["paired"]:
+        return ""
+    d = s["paired"][0]
+    return (f" Row `{d['a']} − {d['b']} (paired)`: mean ± s.e. of the per-trial difference over the trials "
+            f"both ran, {SEPARATED} = separated from 0 at 2 s.e.")
+
+
+def _tex(text: str) -> str:
+    return (text.replace("%", r"\%").replace("_", r"\_").replace("&", r"\&").replace(MISSING, "--")
+            .replace("−", "$-$"))
+
+
+def main_latex(s: dict) -> str:
+    """`main.tex`: Table 1 as a booktabs tabular (paper rows in italics)."""
+    header = ["variant", "T", *(t.replace("_", " ") for t in s["tasks"]), "all (norm.)"]
+    body = []
+    for row in _rows(s, r" $\pm$ ", "%"):
+        cells = [_tex(c) for c in row]
+        if row[0].startswith("paper: "):
+            cells = [rf"\textit{{{c}}}" if c else c for c in cells]
+        body.append(" & ".join(cells) + r" \\")
+    return "\n".join([
+        r"% Table 1, regenerated: replans until success (mean $\pm$ s.e., success within M in brackets).",
+        r"% Needs \usepackage{booktabs}.",
+        rf"\begin{{tabular}}{{l{'c' * (len(header) - 1)}}}",
+        r"\toprule",
+        " & ".join(header) + r" \\",
+        r"\midrule",
+        *body,
+        r"\bottomrule",
+        r"\end{tabular}",
+        "",
+    ])
+
+
+def _tts_rows(s: dict) -> list[list[str]]:
+    rows = []
+    for v, r in s["time_to_success"].items():
+        cells = [MISSING if c is None else f"{'≥ ' if c['censored'] else ''}{c['mean']:.1f} ± {c['sem']:.1f}"
+                 for c in r["tasks"].values()]
+        rows.append([v, *cells])
+        if r["paper"] is not None:
+            rows.append([f"paper: {r['paper']['label']}",
+                         *(_num(r["paper"]["tasks"].get(t), "{:.1f}") for t in s["tasks"])])
+    return rows
+
+
+def runtime_markdown(s: dict) -> str:
+    """`runtime.md`: seconds per replan by component, averaged over tasks, beside the paper's; the
+    expected time to first success per task and variant, beside the paper's push-bar figures."""
+    rows = []
+    for v, r in s["runtime"].items():
+        m = r["measured"] or {}
+        rows.append([f"{v} ({r['n_tasks']} tasks)", *(_num(m.get(c), "{:.3f}") for c in RUNTIME_COLUMNS)])
+        if r["paper"] is not None:
+            p = r["paper"]
+            rows.append([f"paper: {p['label']}", *(_num(p.get(c), "{:.3f}") for c in RUNTIME_COLUMNS)])
+    return "\n".join([
+        "# Runtime per replan (s)",
+        "",
+        "Ours: `seconds_per_replan` averaged over the tasks present. `total` is the planning time per "
+        "replan, execution left out, as in the paper (where a failed execution costs "
+        f"≈ {paper.EXECUTE_SECONDS:.0f} s). The paper's flow is shown under action; its numbers are on an "
+        f"{paper.RUNTIME_GPU}. total_over_avdc = total / avdc total. `sampler` is the diffusion sampler's time "
+        "(`evaluate.solver`: DDIM or DPM-Solver++; the paper's is DDIM). per_attempt = total + execute: the wall seconds of one "
+        "attempt on this machine, its execution simulated.",
+        "",
+        _md_table(["variant", *RUNTIME_COLUMNS], rows),
+        "## Time to first success (s)",
+        "",
+        "Per trial: the planning time (`total` above: retrieval, refinement, DDIM, upsampling, selection, "
+        "action decoding, as measured on this machine) of every attempt up to and including the "
+        f"successful one, plus {s['execute_seconds']:.0f} s for every failed execution (the paper's cost of "
+        "one on its robot; our simulated executions are not robot time); the successful execution is not "
+        "counted. Mean ± s.e. over trials. An unsolved trial counts all M attempts' planning and M failed "
+        "executions, so a mean over trials with an unsolved one (≥) is a lower bound. The paper's "
+        "push-bar figures equal its replans × (planning per replan + 25 s), i.e. ours less one attempt's "
+        "planning time; they were timed on an " + paper.RUNTIME_GPU + ".",
+        "",
+        _md_table(["variant", *(t.replace("_", " ") for t in s["tasks"])], _tts_rows(s)),
+        _missing_md(s["missing"]),
+    ])
+
+
+_LAYOUT_DISTANCE = {"object": "the object's first-frame mask", "frame": "the whole first frame"}
+
+
+def conditioning_markdown(cond: dict) -> str:
+    """``reports/tables/conditioning.md``: the conditioning stage's summary (``reports/conditioning/
+    summary.json``: its ``params``, ``sampler`` and ``tasks``) as a caption and a table."""
+    p, smp = cond["params"], cond.get("sampler") or {}
+    steps = smp.get("steps") or "the model's"
+    sampler = f"{smp.get('solver', 'ddim')}, {steps} {smp.get('spacing', 'leading')} steps" if smp else "the model's DDIM"
+    return ("# Do plans depend on the state embedding?\n\n"
+            f"One plan per object on {p['n_objects']} unseen layouts per task (scene seeds from {p['seed_start']}), "
+            f"the same noise for each embedding (sampler: {sampler}, as `evaluate` plans), decoded and executed; "
+            "mean ± standard error over objects. "
+            "null: the null embedding (AVDC's first attempt); own: the object's own canonical embedding; "
+            f"cross: a training object's with the same θ ({p['cross']} layout"
+            f"{' by ' + _LAYOUT_DISTANCE[cond['layout_distance']] if p['cross'] == 'nearest' and cond.get('layout_distance') else ''}"
+            "). val/loss gap: (null − embedding) "
+            "/ null on the val clips.\n\n" + conditioning_table(cond["tasks"]))
+
+
+def conditioning_table(summary: dict) -> str:
+    """The conditioning measurement as a Markdown table.
+
+    ``summary``: ``reports/conditioning/summary.json``'s ``tasks``. Per task and condition: executed
+    success ± s.e., the decoded guess's error ± s.e. and its ratio to null's; the train stage's val/loss
+    gaps (null − embedding, relative) beside them. A missing value shows "–".
+    """
+    def f(x, nd=2):
+        return "–" if x is None else f"{x:.{nd}f}"
+
+    lines = ["| task | objects | condition | success | guess error | error / null | success − null | val/loss gap |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for task, s in summary.items():
+        err = "guess_abs_error" if s["continuous"] else "guess_wrong"
+        unit = " m" if s["continuous"] else " (wrong mode)"
+        val = s.get("val") or {}
+        gaps = {"own": val.get("gap_own"), "cross": val.get("gap_cross")}
+        for c in CONDITIONS:
+            r = s[c]
+            nd = 3 if s["continuous"] else 2
+            row = [task if c == "null" else "", str(s["n_objects"]) if c == "null" else "", c,
+                   f"{f(r['success'])} ± {f(r['success_sem'])}", f"{f(r[err], nd)} ± {f(r[f'{err}_sem'], nd)}{unit}",
+                   "1" if c == "null" else f(r.get("error_over_null")),
+                   "" if c == "null" else f"{r['success_minus_null']:+.2f} ± {f(r['success_minus_null_sem'])}"
+                   if r.get("success_minus_null") is not None else "–",
+                   "" if c == "null" else ("–" if gaps[c] is None else f"{100 * gaps[c]:+.1f} %")]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
