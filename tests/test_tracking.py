@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -118,7 +120,7 @@ def test_every_experiment_is_tagged_as_model_development(store):
 
 
 _KILLED_SCRIPT = """
-import sys, time
+import time
 from ise.tracking import start_run, stop_on_sigterm
 stop_on_sigterm()
 with start_run("killed", run_name="long stage") as run:
@@ -128,9 +130,6 @@ with start_run("killed", run_name="long stage") as run:
 
 
 def test_a_stage_stopped_by_sigterm_ends_its_run_killed(store, tmp_path):
-    import os
-    import signal
-
     from mlflow.tracking import MlflowClient
 
     proc = subprocess.Popen([sys.executable, "-c", _KILLED_SCRIPT], stdout=subprocess.PIPE, text=True,
@@ -146,5 +145,5 @@ def test_runs_url_opens_the_runs_list_not_the_genai_overview(store):
     exp_id = tracking.ensure_experiment("urls")
     assert tracking.runs_url(exp_id) == f"http://127.0.0.1:5000/#/experiments/{exp_id}?workflowType=machine_learning"
     out = subprocess.run([sys.executable, "-m", "ise.tracking"], capture_output=True, text=True, check=True,
-                         env={**__import__("os").environ, "MLFLOW_TRACKING_URI": store}).stdout
+                         env={**os.environ, "MLFLOW_TRACKING_URI": store}).stdout
     assert "urls" in out and tracking.runs_url(exp_id) in out
