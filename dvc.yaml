@@ -196,7 +196,7 @@ stages:
     params:
       - evaluate
       - action
-      # the DINOv2 rejection kernel (evaluate.reject_kernel: dinov2) loads these weights
+      # the retrieval encoder's weights (encode.encoder other than the offline pixels)
       - encode.weights
     outs:
       # persist: finished trials survive an interruption and are not rerun
@@ -204,9 +204,111 @@ stages:
           persist: true
       - reports/eval:
           cache: false
+  sweep_retrieval_rejection:
+    # one stage per point: adding a value to sweeps.axes.<axis>.values runs that point only;
+    # the point equal to the evaluate section copies the evaluate stage's trials (data/eval)
+    matrix:
+      point: ${sweeps.axes.retrieval_rejection.values}
+    cmd: python stages/sweep.py --params params.yaml --axis retrieval_rejection --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/retrieval_rejection/${item.point} --out reports/sweeps/retrieval_rejection/${item.point}
+    deps: &sweep_deps
+      - stages/sweep.py
+      - data/models
+      - data/embeddings
+      - data/raw
+      - data/baselines
+      - data/eval
+      - ise/__init__.py
+      - ise/baselines
+      - ise/constants.py
+      - ise/data
+      - ise/deps.py
+      - ise/distances.py
+      - ise/encoders
+      - ise/envs
+      - ise/eval
+      - ise/action
+      - ise/models
+      - ise/params.py
+      - ise/planning
+      - ise/stats.py
+      - ise/tracking.py
+    params:
+      - evaluate
+      - action
+      - encode.weights
+      - sweeps.n_trials
+      - sweeps.tasks
+      - sweeps.gif_trials
+      - sweeps.mlflow_experiment
+      - sweeps.axes.retrieval_rejection.key
+    outs:
+      - data/sweeps/retrieval_rejection/${item.point}:
+          persist: true
+      - reports/sweeps/retrieval_rejection/${item.point}:
+          cache: false
+  sweep_distance:
+    matrix:
+      point: ${sweeps.axes.distance.values}
+    cmd: python stages/sweep.py --params params.yaml --axis distance --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/distance/${item.point} --out reports/sweeps/distance/${item.point}
+    deps: *sweep_deps
+    params:
+      - evaluate
+      - action
+      - encode.weights
+      - sweeps.n_trials
+      - sweeps.tasks
+      - sweeps.gif_trials
+      - sweeps.mlflow_experiment
+      - sweeps.axes.distance.key
+      - sweeps.axes.distance.variant
+    outs:
+      - data/sweeps/distance/${item.point}:
+          persist: true
+      - reports/sweeps/distance/${item.point}:
+          cache: false
+  sweep_n_candidates:
+    matrix:
+      point: ${sweeps.axes.n_candidates.values}
+    cmd: python stages/sweep.py --params params.yaml --axis n_candidates --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/n_candidates/${item.point} --out reports/sweeps/n_candidates/${item.point}
+    deps: *sweep_deps
+    params:
+      - evaluate
+      - action
+      - encode.weights
+      - sweeps.n_trials
+      - sweeps.tasks
+      - sweeps.gif_trials
+      - sweeps.mlflow_experiment
+      - sweeps.axes.n_candidates.key
+      - sweeps.axes.n_candidates.variant
+    outs:
+      - data/sweeps/n_candidates/${item.point}:
+          persist: true
+      - reports/sweeps/n_candidates/${item.point}:
+          cache: false
+  sweep_attract:
+    matrix:
+      point: ${sweeps.axes.attract.values}
+    cmd: python stages/sweep.py --params params.yaml --axis attract --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/attract/${item.point} --out reports/sweeps/attract/${item.point}
+    deps: *sweep_deps
+    params:
+      - evaluate
+      - action
+      - encode.weights
+      - sweeps.n_trials
+      - sweeps.tasks
+      - sweeps.gif_trials
+      - sweeps.mlflow_experiment
+      - sweeps.axes.attract.key
+    outs:
+      - data/sweeps/attract/${item.point}:
+          persist: true
+      - reports/sweeps/attract/${item.point}:
+          cache: false
   report:
-    cmd: python stages/report.py --params params.yaml --eval reports/eval --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json --out reports/tables
+    cmd: python stages/report.py --params params.yaml --eval reports/eval --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json --sweeps reports/sweeps --figures reports/figures --out reports/tables
     deps:
+      - reports/sweeps
       - reports/conditioning/summary.json
       - ise/distances.py
       - ise/stats.py
@@ -218,9 +320,15 @@ stages:
       - ise/envs
       - ise/plots.py
       - ise/params.py
+      - ise/tracking.py
       - ise/constants.py
     params:
       - report
+      - sweeps
+      - evaluate.tasks
     outs:
       - reports/tables:
+          cache: false
+    plots:
+      - reports/figures/ablations.png:
           cache: false

@@ -156,7 +156,9 @@ evaluate:
   refine_lr: 1.0e-3
   refine_batch: 1       # noise/timestep draws per refinement step
   refine_shared: true   # ours_refine: one refined embedding conditions all n candidates (reference); false: one per candidate
-  reject_kernel: l2     # l2 on raw pixels | dinov2 (needs weights)
+  reject_kernel: l2     # l2 on raw pixels | features (the encode stage's) | masked_l2 (the object's region) | dinov2 (needs weights)
+  reject_weights: null  # dinov2: a save_pretrained folder or HF hub id (null: the default hub id, from the HF cache)
+  mask_dilate: 2        # masked_l2: px the object's first-frame mask is dilated by at the plan resolution
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
   sampling_steps: 6     # sampler steps per plan; null: the model's (train.sampling_steps, 25). conditioning plans alike
   solver: dpmpp         # ddim (the paper's) | dpmpp (DPM-Solver++ 2M, needs timestep_spacing: trailing)
@@ -168,6 +170,17 @@ evaluate:
   ray_address: null     # Ray cluster to join (e.g. auto); null: start a local instance
   gif_trials: 2         # trials per (variant, task) with GIFs in MLflow
   mlflow_experiment: evaluate
+
+sweeps:                 # ablations (design §2): each value of an axis is a DVC stage sweep_<axis>@<value>
+  n_trials: 30          # T per (point, task); trial i has Table 1's seed and θ
+  tasks: null           # null: evaluate.tasks
+  gif_trials: 0
+  mlflow_experiment: sweeps
+  axes:                 # key: variant | evaluate.<field>; the point equal to the evaluate section is the default
+    retrieval_rejection: {key: variant, values: [ours, ours_no_retrieval, ours_no_rejection, avdc]}
+    distance: {key: evaluate.reject_kernel, values: [l2, features, masked_l2, dinov2], variant: ours}
+    n_candidates: {key: evaluate.n_candidates, values: [1, 2, 3, 4, 5], variant: ours}
+    attract: {key: variant, values: [ours, attract]}
 
 report:
   variants: [cql, bc, avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection]

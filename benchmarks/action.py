@@ -31,6 +31,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ise.action import CALIBRATION_PATH, apply_calibration, extract_features, fit_calibration, load_calibration
+from ise.action.calibration import fitted_data
 from ise.constants import TASKS
 from ise.data.index import load_frames, read_index, row_value
 from ise.encoders import subsample_indices
@@ -144,7 +145,7 @@ def main(argv: list[str] | None = None) -> None:
     tolerances = json.loads(Path(args.calibration_summary).read_text())
     index = read_index(Path(args.raw) / "index.parquet")
     rng = np.random.default_rng(p.seed)
-    report, calibration = {}, {}
+    report, calibration, fitted_on = {}, {}, {}
     for task in args.tasks or bench.tasks:
         rows = index[index["task"] == task]
         if rows.empty:
@@ -162,15 +163,19 @@ def main(argv: list[str] | None = None) -> None:
         r["tolerance"] = tolerances.get(task, {}).get("tolerance")
         r["n_train_videos"], r["seconds_total"] = int((sel["split"] == "train").sum()), round(time.perf_counter() - t0, 1)
         report[task], calibration[task] = r, calib
+        fitted_on[task] = fitted_data(sel[sel["split"] == "train"])
         h = r["native"]["heldout"]
         log.info("%s: native heldout %s e2e %s | degraded heldout %s e2e %s | %.3f s/decode", task,
                  h.get("videos"), h["end_to_end_success"], r["degraded"]["heldout"].get("videos"),
                  r["degraded"]["heldout"]["end_to_end_success"], r["seconds_per_decode"]["mean"])
     if args.fit:  # tasks not measured now keep their constants
         path = Path(args.calibration)
-        old = json.loads(path.read_text())["tasks"] if path.exists() else {}
+        old = json.loads(path.read_text()) if path.exists() else {}
+        # fitted_on_data: the videos each task was fitted on (ise.action.check_fitted_data compares a
+        # collection with them)
         path.write_text(json.dumps({"fitted_on": "train split, native 128² ground-truth videos",
-                                    "params": p.model_dump(), "tasks": {**old, **calibration}},
+                                    "fitted_on_data": {**old.get("fitted_on_data", {}), **fitted_on},
+                                    "params": p.model_dump(), "tasks": {**old.get("tasks", {}), **calibration}},
                                    indent=1, sort_keys=True) + "\n")
         log.info("wrote %s", args.calibration)
     out = Path(args.out)

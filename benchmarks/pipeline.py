@@ -5,7 +5,8 @@ Usage: python benchmarks/pipeline.py [--profile NAME] [--stages calibrate collec
 Runs ``dvc repro --single-item <stage>`` for every stage of dvc.yaml in pipeline order (the same work
 as one ``dvc repro``: a stage that is up to date takes ~1 s and is recorded as skipped), times each,
 and merges ``{profile: {"cpu": ..., "stages": {stage: seconds}, "skipped": [...], "total_min": ...,
-"date": ...}}`` into the JSON. ``--force`` reruns stages that are up to date (``dvc repro --force``).
+"date": ...}}`` into the JSON, with ``fresh_clone_min`` (calibrate left out: a fresh clone has its outputs)
+and ``without_sweeps_fresh_clone_min`` (the sweep_<axis> stages left out too). ``--force`` reruns stages that are up to date (``dvc repro --force``).
 The profile name defaults to the CPU's: ``amx`` (amx_bf16 in /proc/cpuinfo), ``avx512`` or ``avx2``,
 or ``<name>-emulated`` when ``ONEDNN_MAX_CPU_ISA`` / ``ATEN_CPU_CAPABILITY`` cap the ISA.
 """
@@ -53,13 +54,18 @@ def main(argv: list[str] | None = None) -> None:
         sys.stdout.write(out.stdout[-4000:])
         if out.returncode:
             raise SystemExit(f"stage {stage} failed after {seconds} s (exit {out.returncode})")
-        skipped = "didn't change, skipping" in out.stdout or "is cached - skipping" in out.stdout
+        # a matrix group (sweep_<axis>) runs some points and skips others: skipped only if none ran
+        skipped = "Running stage" not in out.stdout
         rec["stages"][stage] = seconds
         if skipped and stage not in rec["skipped"]:
             rec["skipped"].append(stage)
         elif not skipped and stage in rec["skipped"]:
             rec["skipped"].remove(stage)
         rec["total_min"] = round(sum(rec["stages"].values()) / 60, 1)
+        # a fresh clone skips calibrate (its outputs are committed); Table 1's pipeline is the one without sweeps
+        rec["fresh_clone_min"] = round(sum(v for k, v in rec["stages"].items() if k != "calibrate") / 60, 1)
+        rec["without_sweeps_fresh_clone_min"] = round(
+            sum(v for k, v in rec["stages"].items() if k != "calibrate" and not k.startswith("sweep_")) / 60, 1)
         data[profile] = rec
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")

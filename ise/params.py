@@ -48,7 +48,10 @@ __all__ = [
     "ConditioningParams",
     "EncodeParams",
     "EvaluateParams",
+    "REJECT_KERNELS",
     "ReportParams",
+    "SweepAxis",
+    "SweepsParams",
     "TrainParams",
     "EnvsParams",
     "ParamsError",
@@ -505,6 +508,9 @@ def sampler_problem(solver: str, spacing: str, steps: int | None = None,
     return None
 
 
+REJECT_KERNELS = ("l2", "features", "masked_l2", "dinov2")
+"""Rejection distances (`evaluate.reject_kernel`), built by :func:`ise.planning.rejection.make_kernel`."""
+
 VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS)
 Variant = Literal[VARIANTS]  # the method variants of design §2 (Literal of a tuple = Literal of its items)
 
@@ -558,8 +564,20 @@ class EvaluateParams(SectionModel):
     """`ours_refine`: refine one embedding per replan (drawn from N(μ, Σ)) and condition all n
     candidates on it, so that they differ by their sampler noise, as the reference's
     `refine_from_scratch` does; false: refine one draw per candidate (n times the refinement cost)."""
-    reject_kernel: Literal["l2", "dinov2"] = "l2"
-    """K of the rejection module: L2 on raw pixels, or DINOv2 cosine (needs DINOv2 weights: encode.weights)."""
+    reject_kernel: Literal[REJECT_KERNELS] = "l2"
+    """K of the rejection (and attraction) module over the candidate plans and the failed ones (design §2):
+    `l2` on raw pixels (the paper's); `features`: the encode stage's features (its encoder and PCA, the
+    space retrieval compares videos in; offline with `encode.encoder: pixels`); `masked_l2`: L2 on the
+    pixels of the task object's region only (its first-frame mask from the renderer, dilated by
+    `mask_dilate` px at the plan resolution; the paper's "Seg + L2"); `dinov2`: DINOv2 cosine (needs
+    DINOv2 weights: `reject_weights`)."""
+    reject_weights: str | None = None
+    """`reject_kernel: dinov2`: its DINOv2 weights, a `save_pretrained` folder or an HF hub id looked up
+    in the local Hugging Face cache (null: the encoder's default hub id). Apart from `encode.weights`,
+    which are the retrieval encoder's (`encode.encoder`; none for the offline `pixels`)."""
+    mask_dilate: int = Field(2, ge=0)
+    """`reject_kernel: masked_l2`: pixels the object's first-frame mask is dilated by at the plan resolution
+    (32²: 2 px ≈ 1.5 cm on the table), so that the object's region covers where it starts to move."""
     upsample: bool = True
     """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""
     sampling_steps: int | None = Field(6, ge=1)
@@ -623,6 +641,68 @@ class ReportParams(SectionModel):
     """Paired differences a − b of replans per task over the trials both ran (same seeds and θ), with
     s.e., a sign test and whether they are separated at 2 s.e.; the first pair is also a row of Table 1.
     Pairs whose variants are not both in `variants` are skipped."""
+
+
+class SweepAxis(SectionModel):
+    """One ablation sweep: the setting it varies and the points it runs (each point a DVC stage of its own)."""
+
+    key: str = Field(min_length=1)
+    """What varies: `variant` (each value a method variant, the others' params as `evaluate` says) or an
+    `evaluate.<field>` (each value that field's value, for `variant`)."""
+    values: list[Union[bool, int, float, str]] = Field(min_length=1)
+    """The points. The one equal to the `evaluate` section's setting (variant `ours` for `key: variant`)
+    is the default point the others are normalised by; its trials are the evaluate stage's own."""
+    variant: Variant = "ours"
+    """The variant run at every point of an `evaluate.<field>` sweep (unused with `key: variant`)."""
+
+    @model_validator(mode="after")
+    def _key_ok(self):
+        if self.key == "variant":
+            bad = [v for v in self.values if v not in VARIANTS]
+            if bad:
+                raise ValueError(f"key: variant takes method variants ({', '.join(VARIANTS)}), got {bad}")
+        elif not self.key.startswith("evaluate."):
+            raise ValueError(f"key must be `variant` or `evaluate.<field>`, got {self.key!r}")
+        else:
+            field = self.key.split(".", 1)[1]
+            if field not in EvaluateParams.model_fields or field in SWEEP_FIXED:
+                allowed = sorted(set(EvaluateParams.model_fields) - SWEEP_FIXED)
+                raise ValueError(f"{self.key!r} cannot be swept; evaluate fields that can: {', '.join(allowed)}")
+            if len({str(v) for v in self.values}) != len(self.values):
+                raise ValueError(f"values must be distinct (as the DVC stage names they become), got {self.values}")
+            for v in self.values:  # each point must be a valid evaluate section
+                try:
+                    EvaluateParams.model_validate({field: v})
+                except ValidationError as e:
+                    raise ValueError(f"value {v!r} is not a valid {self.key}: {e.errors()[0]['msg']}") from None
+        return self
+
+
+SWEEP_FIXED = frozenset({"variants", "tasks", "n_trials", "n_trials_by_variant", "workers", "backend",
+                         "ray_address", "gif_trials", "mlflow_experiment"})
+"""`evaluate` fields a sweep cannot vary: they choose what runs where, not how a trial goes."""
+
+
+@section("sweeps")
+class SweepsParams(SectionModel):
+    """Ablation sweeps (the paper's Figure 5 and Attract vs Reject): every point of every axis is a DVC
+    stage `sweep_<axis>@<value>` (dvc.yaml's `matrix`, templated from `axes`), evaluated on the same
+    seeds and θ as Table 1; `reports/tables/ablations.{md,tex,json}` holds them."""
+
+    axes: dict[str, SweepAxis] = Field(default_factory=lambda: {
+        "retrieval_rejection": SweepAxis(key="variant", values=["ours", "ours_no_retrieval", "ours_no_rejection", "avdc"]),
+        "distance": SweepAxis(key="evaluate.reject_kernel", values=["l2", "features", "masked_l2", "dinov2"]),
+        "n_candidates": SweepAxis(key="evaluate.n_candidates", values=[1, 2, 3, 4, 5]),
+        "attract": SweepAxis(key="variant", values=["ours", "attract"])})
+    """Sweep name → its axis. dvc.yaml has one matrix stage per name (tests/test_dvc.py checks both ways)."""
+    n_trials: int = Field(30, ge=1)
+    """T per (point, task); trial i has the seed and θ of Table 1's trial i."""
+    tasks: list[Task] | None = None
+    """Tasks of every point (null: `evaluate.tasks`)."""
+    gif_trials: int = Field(0, ge=0)
+    """Trials per (point, task) with GIFs in MLflow."""
+    mlflow_experiment: str = Field("sweeps", min_length=1)
+    """MLflow experiment of the sweeps' runs (tagged `sweep` and `point`)."""
 
 
 # --- loading ---------------------------------------------------------------------------------------

@@ -5,32 +5,27 @@ Usage: python stages/evaluate.py --params params.yaml --models data/models --emb
 
 Writes `reports/eval/<variant>/<task>.json` (replans_mean, replans_sem, success_rate, n_trials,
 unsolved, seconds_per_replan by component, success_within_k, per-trial replans, solved, seeds and time
-to first success) and `reports/eval/summary.json`; logs an
+to first success) and `reports/eval/summary.json` (with `calibration_check`: per task, whether the
+committed action calibration was fitted on the videos of `--raw`, `ise.action.check_fitted_data`); logs an
 MLflow parent run per (variant, task) with a child run per trial (GIFs for the first trials). Finished
 trials are kept in `data/eval/<setting hash>/` (persist): an interrupted run resumes after the last
-finished trial, and runs with other params (ablations) keep their own trials. The setting hashed
-covers the evaluate and action params, the model and upsampler, the action calibration and every
-file a trial can execute (``ise.deps.code_sha1``: the import walk that checks dvc.yaml's deps, so
-an edit anywhere on that path reruns the trials). The bc / cql variants (policies from
-`data/baselines`, no video model) keep theirs apart, keyed by M, the seeds, the policies and the
-code a policy trial executes, so retraining a baseline does not rerun the video variants' trials or
-the other way round.
+finished trial, and runs with other params (ablations) keep their own trials (`ise.eval.cache`: what
+the setting hashed covers).
 `evaluate.backend: ray` runs the trials as Ray tasks with the same results.
 """
 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import logging
 import os
 import time
 from pathlib import Path
 
-from ise.baselines.train import MODEL_FILE
-from ise.constants import CKPT_FILE
-from ise.deps import ROOT, code_sha1
+from ise.action import check_fitted_data
+from ise.data.index import read_index
+from ise.eval.cache import policy_setting, state_dir, video_setting
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS, load_section
 from ise.tracking import stop_on_sigterm
@@ -60,82 +55,32 @@ def main(argv: list[str] | None = None) -> None:
     policies = [v for v in p.variants if v in BASELINE_ALGOS]  # bc / cql: no video model, their own setting
     plans = [v for v in p.variants if v not in policies]
     t0 = time.perf_counter()
+    check = calibration_check(Path(args.raw))
     summaries = {}
     if plans:
-        state = _state_dir(Path(args.state), _video_setting(p, action, Path(args.models), weights))
+        state = state_dir(Path(args.state), video_setting(p, action, Path(args.models), weights))
         summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, paths, state, Path(args.out)))
     if policies:
-        state = _state_dir(Path(args.state), _policy_setting(p, policies, Path(args.baselines)))
+        state = state_dir(Path(args.state), policy_setting(p, policies, Path(args.baselines)))
         summaries.update(evaluate_all(p.model_copy(update={"variants": policies}), action, paths, state, Path(args.out)))
     summaries = {v: summaries[v] for v in p.variants}
     brief = {v: {t: {k: s[k] for k in ("replans_mean", "replans_sem", "success_rate", "n_trials")}
                  for t, s in ts.items()} for v, ts in summaries.items()}
-    out = {"results": brief, "stage_seconds": round(time.perf_counter() - t0, 1)}
+    out = {"results": brief, "calibration_check": check, "stage_seconds": round(time.perf_counter() - t0, 1)}
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "summary.json").write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
     log.info("wrote %s", Path(args.out) / "summary.json")
 
 
-def _video_setting(p, action, models: Path, weights: str | None = None) -> dict:
-    """What changes the video variants' results: trials are kept per hash of it. ``weights``: the
-    encode stage's weights (DINOv2's decide which plans are rejected with `reject_kernel: dinov2`)."""
-    setting = {k: v for k, v in p.model_dump().items() if k not in ("variants", "tasks", "workers", "gif_trials",
-                                                                     "n_trials", "n_trials_by_variant", "backend",
-                                                                     "ray_address", "mlflow_experiment")}
-    setting["action"] = action.model_dump()
-    if p.reject_kernel == "dinov2":  # absent for l2, so that an l2 setting's hash does not depend on it
-        setting["reject_weights"] = weights
-    setting["model_sha1"] = _file_sha1(models / "video" / CKPT_FILE)  # a retrained model starts afresh
-    if p.upsample:
-        setting["upsampler_sha1"] = _file_sha1(models / "upsampler" / CKPT_FILE)
-    from ise.action import CALIBRATION_PATH
-
-    setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
-    # every file a video trial can execute (the import walk dvc.yaml's deps are checked with): an edit on
-    # that path, ise/distances.py included, must not reuse old trials
-    setting["code_sha1"] = code_sha1(VIDEO_TRIAL_CODE)
-    return setting
-
-
-VIDEO_TRIAL_CODE = ("ise/eval/evaluate.py",)
-"""Where the video variants' trials start (the walk from it reaches the planner, retrieval, rejection,
-the action module, the envs and the baselines' policy trial that shares the module)."""
-POLICY_TRIAL_CODE = ("ise/baselines/policy.py",)
-"""Where a bc / cql trial starts (ise/eval/evaluate.py only dispatches it: its own file is added)."""
-
-
-def _file_sha1(path: Path) -> str:
-    if not path.exists():
-        raise SystemExit(f"{path} is missing: run `dvc repro train`")
-    return hashlib.sha1(path.read_bytes()).hexdigest()
-
-
-def _policy_setting(p, policies: list[str], baselines: Path) -> dict:
-    """What changes the bc / cql results: M, the trial seeds, the trained policies (a retrained one
-    starts afresh) and the code a policy trial executes; the video model, the action module and the
-    planning params play no part."""
-    setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {},
-               "code_sha1": code_sha1(POLICY_TRIAL_CODE),
-               "dispatch_sha1": hashlib.sha1((ROOT / "ise/eval/evaluate.py").read_bytes()).hexdigest()}
-    for algo in policies:
-        for task in p.tasks:
-            model = baselines / algo / task / MODEL_FILE
-            if not model.exists():
-                raise SystemExit(f"the {algo} policy {model} is missing: run `dvc repro baselines` with {algo} in "
-                                 f"baselines.algos and {task} in baselines.tasks")
-            setting["policies"][f"{algo}/{task}"] = hashlib.sha1(model.read_bytes()).hexdigest()
-    return setting
-
-
-def _state_dir(root: Path, setting: dict) -> Path:
-    """``root/<hash of setting>/``, so an ablation (`dvc exp run -S evaluate.tau=0.3`) never mixes with or
-    overwrites another's trials."""
-    blob = json.dumps(setting, sort_keys=True)
-    state = root / hashlib.sha1(blob.encode()).hexdigest()[:10]
-    state.mkdir(parents=True, exist_ok=True)
-    (state / "params.json").write_text(json.dumps(setting, indent=1, sort_keys=True) + "\n")
-    log.info("finished trials of this setting: %s", state)
-    return state
+def calibration_check(raw: Path) -> dict[str, str]:
+    """Was the committed action calibration fitted on this collection's videos? Per task "ok" or what
+    differs (logged as a warning: the decoder then reads plans with constants fitted on other data)."""
+    problems = check_fitted_data(read_index(raw / "index.parquet"))
+    for task, problem in problems.items():
+        if problem:
+            log.warning("the action calibration of %s was not fitted on %s: %s; refit it with "
+                        "`python benchmarks/action.py --fit` (then commit ise/action/calibration.json)", task, raw, problem)
+    return {t: problem or "ok" for t, problem in problems.items()}
 
 
 if __name__ == "__main__":

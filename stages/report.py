@@ -2,7 +2,7 @@
 
 Usage: python stages/report.py --params params.yaml --eval reports/eval \
            --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json \
-           --out reports/tables
+           --sweeps reports/sweeps --figures reports/figures --out reports/tables
 
 Reads `<eval>/<variant>/<task>.json` for the variants of `report.variants` and writes `<out>/main.md`
 and `<out>/main.tex` (Table 1: T, replans until success, success within M, normalised overall, the
@@ -13,6 +13,9 @@ information floor; main.md also every pair's paired differences with a sign test
 leave "–" cells, are listed in the tables and in summary.json, and are logged as warnings. With the
 conditioning stage's summary, `<out>/conditioning.md`: do plans depend on the state embedding (executed
 success and guess error with the null, own and same-θ embeddings on unseen layouts, beside val/loss gaps).
+The sweep stages' points (`--sweeps`, params `sweeps.axes`) give `<out>/ablations.{md,tex,json}` and
+`<figures>/ablations.png` (the paper's Figure 5 layout, a DVC plot), logged with the tables to an MLflow
+run of experiment `sweeps.mlflow_experiment` (tagged `sweep` = `report`).
 """
 
 from __future__ import annotations
@@ -22,8 +25,9 @@ import json
 import logging
 from pathlib import Path
 
-from ise.eval import figures, report, tables
+from ise.eval import ablations, figures, report, tables
 from ise.params import load_section
+from ise.tracking import ensure_experiment, tracking_uri
 
 log = logging.getLogger("report")
 
@@ -35,6 +39,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--calibration", default="reports/calibration/summary.json")
     parser.add_argument("--conditioning", default="reports/conditioning/summary.json",
                         help="the conditioning stage's summary (skipped with a warning where absent)")
+    parser.add_argument("--sweeps", default="reports/sweeps", help="the sweep stages' outputs")
+    parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
@@ -64,9 +70,52 @@ def main(argv: list[str] | None = None) -> None:
         (out / "conditioning.md").write_text(tables.conditioning_markdown(json.loads(cond_path.read_text())))
     else:
         log.warning("%s not found: no conditioning table (run `dvc repro conditioning`)", cond_path)
+    eval_summary = Path(args.eval) / "summary.json"
+    check = json.loads(eval_summary.read_text()).get("calibration_check") if eval_summary.exists() else None
+    if check:
+        with (out / "main.md").open("a") as f:
+            f.write("\n" + calibration_note(check) + "\n")
+
+    sweeps = load_section(args.params, "sweeps")
+    tasks = sweeps.tasks or load_section(args.params, "evaluate").tasks
+    abl = ablations.summarise(ablations.load_points(Path(args.sweeps), sweeps.axes), tasks)
+    (out / "ablations.md").write_text(ablations.markdown(abl, tasks))
+    (out / "ablations.tex").write_text(ablations.latex(abl, tasks))
+    (out / "ablations.json").write_text(json.dumps(abl, indent=1, sort_keys=True) + "\n")
+    figure = Path(args.figures) / "ablations.png"
+    ablations.plot(abl, figure)
+    for name, sw in abl.items():
+        for label, cell in sw["points"].items():
+            if cell["status"] != "ok":
+                log.warning("sweep %s point %s: %s", name, label, cell["status"])
+    _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
     log.info("all (normalised): %s", {v: r["all_normalised"] for v, r in summary["table1"].items()})
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
+
+
+def calibration_note(check: dict[str, str]) -> str:
+    """Table 1's line on the action calibration: fitted on this collection's videos, or not (and the fix)."""
+    bad = {t: v for t, v in check.items() if v != "ok"}
+    if not bad:
+        return (f"Action calibration (`ise/action/calibration.json`): fitted on this collection's videos "
+                f"(all {len(check)} tasks: the same keys, guesses and outcomes).")
+    return ("**Action calibration not fitted on this collection** (" + "; ".join(f"{t}: {v}" for t, v in bad.items())
+            + "): refit with `python benchmarks/action.py --fit`.")
+
+
+def _log_run(experiment: str, files: list[Path]) -> None:
+    """The report's MLflow run: the ablation tables and figure as artifacts."""
+    from mlflow.tracking import MlflowClient
+
+    uri = tracking_uri()
+    client = MlflowClient(tracking_uri=uri)
+    run = client.create_run(ensure_experiment(experiment, uri), run_name="report: ablation tables and figure",
+                            tags={"sweep": "report"})
+    for f in files:
+        if f.exists():
+            client.log_artifact(run.info.run_id, str(f))
+    client.set_terminated(run.info.run_id)
 
 
 if __name__ == "__main__":

@@ -158,6 +158,15 @@ evaluate:
   gif_trials: 1
   mlflow_experiment: evaluate-smoke
 
+sweeps:
+  n_trials: 2
+  tasks: null
+  gif_trials: 0
+  mlflow_experiment: sweeps-smoke
+  axes:
+    n_candidates: {key: evaluate.n_candidates, values: [1, 2], variant: ours}
+    distance: {key: evaluate.reject_kernel, values: [l2, masked_l2, dinov2], variant: ours}
+
 report:
   variants: [avdc, ours, ours_refine]
   reference: ours

@@ -63,6 +63,11 @@ def _covered(path: Path, deps: list[str]) -> bool:
     return any(rel == d.rstrip("/") or rel.startswith(d.rstrip("/") + "/") for d in deps)
 
 
+def _script(stage: str) -> str:
+    """The script a stage runs: stages/<name>.py; the sweep stages sweep_<axis> all run stages/sweep.py."""
+    return "stages/sweep.py" if stage.startswith("sweep_") else f"stages/{stage}.py"
+
+
 def _stages() -> dict:
     stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     assert stages, "dvc.yaml has no stages"
@@ -74,17 +79,19 @@ def test_every_stage_is_a_script_named_after_it_and_its_deps_exist():
     outs = {next(iter(o)) if isinstance(o, dict) else o for st in stages.values()
             for kind in ("outs", "metrics", "plots") for o in st.get(kind, [])}
     for name, stage in stages.items():
-        script = f"stages/{name}.py"
+        script = _script(name)
         assert (ROOT / script).exists(), f"stage {name}: {script} is missing"
         assert script in stage["cmd"], f"stage {name}: cmd does not run {script}"
         assert script in stage.get("deps", []), f"stage {name}: {script} is not a dep"
         for dep in stage.get("deps", []):
-            assert (ROOT / dep).exists() or dep in outs, f"stage {name}: dep {dep} is neither a file nor a stage's output"
+            inside = any(o.startswith(dep.rstrip("/") + "/") for o in outs)  # a folder of stages' outputs
+            assert (ROOT / dep).exists() or dep in outs or inside, (
+                f"stage {name}: dep {dep} is neither a file nor a stage's output")
 
 
 def test_deps_cover_every_module_a_stage_can_import():
     for name, stage in _stages().items():
-        files = reachable_files(ROOT / f"stages/{name}.py")
+        files = reachable_files(ROOT / _script(name))
         missing = sorted(p.relative_to(ROOT).as_posix() for p in files if not _covered(p, stage.get("deps", [])))
         assert not missing, f"stage {name} can execute {missing} but dvc.yaml deps do not cover them"
 
@@ -92,7 +99,7 @@ def test_deps_cover_every_module_a_stage_can_import():
 def test_params_cover_every_section_a_stage_loads():
     for name, stage in _stages().items():
         declared = _declared_params(stage)
-        for path in reachable_files(ROOT / f"stages/{name}.py"):
+        for path in reachable_files(ROOT / _script(name)):
             if path.suffix != ".py" or path == ROOT / "ise" / "params.py":  # the loader itself, not a reader
                 continue
             for section in _sections_loaded(path):
@@ -136,7 +143,7 @@ def test_every_params_key_is_read_by_a_stage_that_loads_its_section():
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     readers: dict[str, set[Path]] = {}
     for name in _stages():
-        files = reachable_files(ROOT / f"stages/{name}.py")
+        files = reachable_files(ROOT / _script(name))
         loaded = set().union(*(_sections_loaded(f) for f in files if f.suffix == ".py" and f.name != "params.py"))
         for section in loaded:
             readers.setdefault(section, set()).update(f for f in files if f.suffix == ".py")
@@ -150,3 +157,21 @@ def test_every_params_key_is_read_by_a_stage_that_loads_its_section():
         names |= _names_read(ROOT / "ise" / "params.py") if section in ("train", "evaluate") else set()
         unread += [f"{section}.{k}" for k in keys if k not in names]
     assert not unread, f"params.yaml keys that no stage loading their section reads: {unread}"
+
+
+def test_every_sweep_axis_has_its_matrix_stage_and_every_sweep_stage_its_axis():
+    # params.yaml's sweeps.axes and dvc.yaml's sweep_<axis> stages name the same axes; each stage makes
+    # one stage per value (matrix over the axis' values) and depends on its axis' key (and variant)
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    axes = params["sweeps"]["axes"]
+    stages = {n[len("sweep_"):]: st for n, st in _stages().items() if n.startswith("sweep_")}
+    assert set(stages) == set(axes)
+    for axis, st in stages.items():
+        assert st["matrix"] == {"point": f"${{sweeps.axes.{axis}.values}}"}, axis
+        assert f"--axis {axis} --point ${{item.point}}" in st["cmd"]
+        declared = _declared_params(st)
+        assert f"sweeps.axes.{axis}.key" in declared and "sweeps.axes" not in declared  # adding a value reruns none
+        if axes[axis]["key"] != "variant":
+            assert f"sweeps.axes.{axis}.variant" in declared, axis
+        outs = {next(iter(o)) if isinstance(o, dict) else o for o in st["outs"]}
+        assert outs == {f"data/sweeps/{axis}/${{item.point}}", f"reports/sweeps/{axis}/${{item.point}}"}

@@ -10,7 +10,7 @@ Public API:
   it needs (``get_decoder(task).wrist``, ``.goal``: the bars and the brick need the wrist's mask,
   push bar the goal).
 - ``extract_features`` (the same without the calibrated mapping), ``fit_calibration``,
-  ``apply_calibration``, ``load_calibration`` (the committed ``ise/action/calibration.json``,
+  ``apply_calibration``, ``check_fitted_data`` (were the constants fitted on this collection?), ``load_calibration`` (the committed ``ise/action/calibration.json``,
   ``CALIBRATION_PATH``).
 
 Layout:
@@ -29,7 +29,7 @@ Importing this package loads OpenCV and SciPy, not MuJoCo.
 
 from __future__ import annotations
 
-from ise.action.calibration import CALIBRATION_PATH, load_calibration
+from ise.action.calibration import CALIBRATION_PATH, check_fitted_data, load_calibration
 from ise.action.decode import Decoded, apply_calibration, decode_plan, extract_features, fit_calibration
 from ise.action.decoder import N_PLAN_FRAMES, TaskDecoder
 from ise.action.tasks import DECODERS, get_decoder
@@ -43,6 +43,7 @@ __all__ = [
     "TaskDecoder",
     "Track",
     "apply_calibration",
+    "check_fitted_data",
     "decode_plan",
     "extract_features",
     "fit_calibration",

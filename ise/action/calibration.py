@@ -25,7 +25,8 @@ import numpy as np
 
 from ise.envs.spec import TaskSpec
 
-__all__ = ["CALIBRATION_PATH", "LinearReadout", "Precise", "ThresholdReadout", "load_calibration"]
+__all__ = ["CALIBRATION_PATH", "LinearReadout", "Precise", "ThresholdReadout", "check_fitted_data", "fitted_data",
+           "load_calibration"]
 
 CALIBRATION_PATH = Path(__file__).with_name("calibration.json")
 """Committed calibration constants, written by ``benchmarks/action.py --fit``."""
@@ -37,6 +38,50 @@ def load_calibration(path: str | Path | None = None) -> dict[str, dict[str, Any]
     if not path.exists():
         raise FileNotFoundError(f"action calibration {path} is missing: run `python benchmarks/action.py --fit`")
     return json.loads(path.read_text())["tasks"]
+
+
+def _rows_sha1(keys, guesses, successes) -> str:
+    import hashlib
+
+    blob = "\n".join(f"{k} {float(g)!r} {bool(s)}" for k, g, s in sorted(zip(keys, guesses, successes)))
+    return hashlib.sha1(blob.encode()).hexdigest()
+
+
+def fitted_data(rows) -> dict[str, Any]:
+    """What a task's constants were fitted on (``rows``: index rows of the train videos used, with key,
+    guess_value and success): their keys and a sha1 of (key, guess, outcome), stored beside the constants
+    (``calibration.json``'s ``fitted_on_data``) by ``benchmarks/action.py --fit``."""
+    keys = [str(k) for k in rows["key"]]
+    return {"n_videos": len(keys), "keys": sorted(keys),
+            "sha1": _rows_sha1(keys, rows["guess_value"], rows["success"])}
+
+
+def check_fitted_data(index, path: str | Path | None = None) -> dict[str, str | None]:
+    """Per task of the calibration file: None when every video its constants were fitted on is in
+    ``index`` (a collection's ``index.parquet`` as a DataFrame) with the same guess and outcome, else
+    what differs. Pixel-level differences (renderer and BLAS rounding across CPUs) are not checked: they
+    leave keys, guesses and outcomes as they are and move a fit by rounding only."""
+    path = CALIBRATION_PATH if path is None else Path(path)
+    fitted = json.loads(path.read_text()).get("fitted_on_data")
+    tasks = load_calibration(path)
+    if fitted is None:
+        return {t: f"{path} records no fitted_on_data: refit with `python benchmarks/action.py --fit`" for t in tasks}
+    by_key = index.set_index(index["key"].astype(str))
+    out: dict[str, str | None] = {}
+    for task in tasks:
+        rec = fitted.get(task)
+        if rec is None:
+            out[task] = "no fitted_on_data entry"
+            continue
+        missing = [k for k in rec["keys"] if k not in by_key.index]
+        if missing:
+            out[task] = (f"{len(missing)} of the {rec['n_videos']} videos it was fitted on are not in the index "
+                         f"(e.g. {missing[0]})")
+            continue
+        rows = by_key.loc[rec["keys"]]
+        sha1 = _rows_sha1(rec["keys"], rows["guess_value"], rows["success"])
+        out[task] = None if sha1 == rec["sha1"] else "the videos it was fitted on have other guesses or outcomes now"
+    return out
 
 
 # --- continuous guesses ----------------------------------------------------------------------------

@@ -39,7 +39,7 @@ from ise.envs.calibration import eval_hidden
 from ise.eval.metrics import replans_summary, time_to_success
 from ise.eval.paper import EXECUTE_SECONDS  # the cost of a failed execution in the time to first success
 from ise.planning.planner import load_planner
-from ise.planning.rejection import DinoKernel, pixel_l2
+from ise.planning.rejection import make_kernel
 from ise.planning.replanner import TaskContext, run_trials, variant
 from ise.planning.retrieval import Retriever, layout_mask_signatures
 from ise.tracking import end_killed, ensure_experiment, flatten, runs_url, tracking_uri
@@ -96,7 +96,7 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
     canonical_videos = np.stack([
         to_model(resize_video(frames[k][subsample_indices(len(frames[k]), 8)], planner.resolution)).numpy()
         for k in emb["canonical_key"].astype(str)])
-    kernel = pixel_l2 if p.reject_kernel == "l2" else DinoKernel(make_encoder("dinov2", weights=paths.get("weights")))
+    kernel = make_kernel(p.reject_kernel, retriever, p.reject_weights, p.mask_dilate)
     return TaskContext(task, env, planner, retriever, states, canonical_videos, action_params, kernel,
                        calibration=load_calibration())
 
@@ -208,7 +208,10 @@ def _gif(video: dict, path: Path) -> Path:
 class _Group:
     """Resumable state and MLflow runs of one (variant, task)."""
 
-    def __init__(self, state_dir: Path, name: str, task: str, p, client, experiment_id: str):
+    def __init__(self, state_dir: Path, name: str, task: str, p, client, experiment_id: str,
+                 tags: dict[str, str] | None = None):
+        self.tags = {**(tags or {}), "variant": name, "task": task}
+        self.label = "/".join([*(f"{v}" for k, v in (tags or {}).items() if k in ("sweep", "point")), name, task])
         self.dir = state_dir / name
         self.dir.mkdir(parents=True, exist_ok=True)
         self.jsonl, self.name, self.task, self.client = self.dir / f"{task}.jsonl", name, task, client
@@ -226,8 +229,7 @@ class _Group:
         else:
             from mlflow.entities import Param
 
-            self.parent = client.create_run(experiment_id, run_name=f"{name}/{task}",
-                                            tags={"variant": name, "task": task}).info.run_id
+            self.parent = client.create_run(experiment_id, run_name=self.label, tags=self.tags).info.run_id
             client.log_batch(self.parent, params=[Param(k, str(v)) for k, v in
                                                   flatten({"evaluate": p.model_dump()}, sep=".").items()])
             run_file.write_text(self.parent + "\n")
@@ -238,9 +240,8 @@ class _Group:
         with self.jsonl.open("a") as f:
             f.write(json.dumps(t, sort_keys=True) + "\n")
         self.done[t["trial"]] = t
-        child = self.client.create_run(self.experiment_id, run_name=f"{self.name}/{self.task}/trial{t['trial']:03d}",
-                                       tags={"mlflow.parentRunId": self.parent, "variant": self.name,
-                                             "task": self.task}).info.run_id
+        child = self.client.create_run(self.experiment_id, run_name=f"{self.label}/trial{t['trial']:03d}",
+                                       tags={"mlflow.parentRunId": self.parent, **self.tags}).info.run_id
         from mlflow.entities import Metric, Param
 
         params = [Param("seed", str(t["seed"])), Param("hidden", str(t["hidden"]))]
@@ -284,8 +285,10 @@ def plan_jobs(p, done: dict[tuple[str, str], set[int]]) -> list[Job]:
     return jobs
 
 
-def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) -> dict:
-    """Run every pending trial of ``p.variants`` × ``p.tasks``; write and return the summaries."""
+def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path,
+                 tags: dict[str, str] | None = None) -> dict:
+    """Run every pending trial of ``p.variants`` × ``p.tasks``; write and return the summaries.
+    ``tags`` go on every MLflow run (a sweep point's: ``sweep``, ``point``; they also prefix run names)."""
     from mlflow.tracking import MlflowClient
 
     uri = tracking_uri()
@@ -293,7 +296,8 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path) 
     exp_id = ensure_experiment(p.mlflow_experiment, uri)
     for name in p.variants:
         variant(name)  # an unknown variant fails before any trial runs
-    groups = {(name, task): _Group(state_dir, name, task, p, client, exp_id) for task in p.tasks for name in p.variants}
+    groups = {(name, task): _Group(state_dir, name, task, p, client, exp_id, tags)
+              for task in p.tasks for name in p.variants}
     jobs = plan_jobs(p, {k: set(g.done) for k, g in groups.items()})
     total = sum(p.trials_of(name) for name in p.variants) * len(p.tasks)
     init = (paths, p, action_params)

@@ -162,15 +162,16 @@ def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rn
     return None, None
 
 
-def _select(ctx: TaskContext, v: Variant, cand: np.ndarray, t: _Trial, target_row, has_states: bool,
+def _select(ctx: TaskContext, scene, v: Variant, cand: np.ndarray, t: _Trial, target_row, has_states: bool,
             info: dict) -> int:
     """The candidate variant v executes: rejection against B_P, attraction to the target, or the first."""
+    kernel = ctx.kernel.for_scene(scene) if hasattr(ctx.kernel, "for_scene") else ctx.kernel
     if v.select == "reject" and len(cand) > 1:
-        pick, score = reject(cand, t.failed_plans, ctx.kernel)
+        pick, score = reject(cand, t.failed_plans, kernel)
         info["reject_score"] = [float(x) for x in score]
         return pick
     if v.select == "attract" and len(cand) > 1 and has_states:
-        pick, score = attract(cand, ctx.canonical_videos[target_row], ctx.kernel)
+        pick, score = attract(cand, ctx.canonical_videos[target_row], kernel)
         info["attract_distance"] = [float(x) for x in score]
         return pick
     return 0
@@ -189,7 +190,7 @@ def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, frames: str, v: Vari
     sec.update(out["seconds"])
     t0 = time.perf_counter()
     cand = out["low"].numpy()
-    pick = _select(ctx, v, cand, t, target_row, states is not None, info) if k > 0 else 0
+    pick = _select(ctx, scene, v, cand, t, target_row, states is not None, info) if k > 0 else 0
     sec["reject"] = time.perf_counter() - t0
     step = act(ctx.env, scene, out["frames"][pick], ctx.action_params, frames, calibration=ctx.calibration)
     sec.update(step.seconds)

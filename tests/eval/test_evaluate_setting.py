@@ -1,22 +1,15 @@
 """The evaluate stage keeps finished trials per setting hash: a code change on a trial's path must start
 afresh, and the hash must come from the same import walk that checks dvc.yaml's deps."""
 
-import importlib.util
 import shutil
 from pathlib import Path
 
 import pytest
 
 from ise.deps import code_sha1, reachable_files
+from ise.eval import cache
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _stage():
-    spec = importlib.util.spec_from_file_location("evaluate_stage", ROOT / "stages" / "evaluate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture()
@@ -28,8 +21,7 @@ def repo_copy(tmp_path):
 
 
 def test_touching_distances_changes_the_video_and_policy_trial_hashes(repo_copy):
-    stage = _stage()
-    video, policy = stage.VIDEO_TRIAL_CODE, stage.POLICY_TRIAL_CODE
+    video, policy = cache.VIDEO_TRIAL_CODE, cache.POLICY_TRIAL_CODE
     before = code_sha1(video, root=repo_copy), code_sha1(policy, root=repo_copy)
     assert before == (code_sha1(video, root=repo_copy), code_sha1(policy, root=repo_copy))  # deterministic
     distances = repo_copy / "ise" / "distances.py"
@@ -39,13 +31,14 @@ def test_touching_distances_changes_the_video_and_policy_trial_hashes(repo_copy)
 
 
 def test_the_hash_follows_plugin_modules_and_package_data_and_ignores_unreached_files(repo_copy):
-    video = _stage().VIDEO_TRIAL_CODE
+    video = cache.VIDEO_TRIAL_CODE
     before = code_sha1(video, root=repo_copy)
     files = {p.relative_to(repo_copy).as_posix() for p in reachable_files(*(repo_copy / e for e in video),
                                                                            root=repo_copy)}
     # per-task decoders are imported by pkgutil discovery, not by name: the walk must still reach them
     assert {"ise/action/tasks/push_bar.py", "ise/action/calibration.json", "ise/distances.py"} <= files
     assert "ise/eval/report.py" not in files and "ise/train.py" not in files
+    assert "ise/eval/cache.py" not in files  # what keys the trials is not what they run
     (repo_copy / "ise" / "eval" / "report.py").write_text("# not on a trial's path\n")
     (repo_copy / "ise" / "action" / "__pycache__").mkdir(exist_ok=True)
     (repo_copy / "ise" / "action" / "__pycache__" / "x.pyc").write_bytes(b"\0")
@@ -55,17 +48,18 @@ def test_the_hash_follows_plugin_modules_and_package_data_and_ignores_unreached_
     assert code_sha1(video, root=repo_copy) != before
 
 
-def test_the_video_setting_takes_the_dinov2_kernel_weights(tmp_path):
+def test_the_video_setting_takes_the_dinov2_kernel_weights_and_only_its_kernels_params(tmp_path):
     from ise.params import load_section
 
-    stage = _stage()
     p = load_section(ROOT / "params.yaml", "evaluate").model_copy(update={"reject_kernel": "dinov2", "upsample": False})
     action = load_section(ROOT / "params.yaml", "action")
     (tmp_path / "video").mkdir()
     (tmp_path / "video" / "last.ckpt").write_bytes(b"a model")
-    setting = stage._video_setting(p, action, tmp_path, weights="/weights/dinov2-small")
+    setting = cache.video_setting(p.model_copy(update={"reject_weights": "/weights/dinov2-small"}), action, tmp_path)
     assert setting["reject_weights"] == "/weights/dinov2-small"
-    other = stage._video_setting(p, action, tmp_path, weights="/weights/dinov2-base")
-    assert stage._state_dir(tmp_path / "s", setting) != stage._state_dir(tmp_path / "s", other)
-    l2 = stage._video_setting(p.model_copy(update={"reject_kernel": "l2"}), action, tmp_path, weights="/w")
-    assert "reject_weights" not in l2
+    other = cache.video_setting(p.model_copy(update={"reject_weights": "/weights/dinov2-base"}), action, tmp_path)
+    assert cache.state_dir(tmp_path / "s", setting) != cache.state_dir(tmp_path / "s", other)
+    l2 = cache.video_setting(p.model_copy(update={"reject_kernel": "l2", "reject_weights": "/w"}), action, tmp_path)
+    assert "reject_weights" not in l2 and "mask_dilate" not in l2 and "encode_weights" not in l2  # none read
+    masked = cache.video_setting(p.model_copy(update={"reject_kernel": "masked_l2"}), action, tmp_path)
+    assert masked["mask_dilate"] == p.mask_dilate

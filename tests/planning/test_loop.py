@@ -239,6 +239,53 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
         ctx.env.close()
 
 
+@pytest.mark.sim
+def test_the_masked_and_feature_kernels_reject_within_the_trials_scene():
+    """masked_l2 compares only the task object's region of the trial's own scene (first-frame mask,
+    dilated); features compares the encode stage's features; in a real trial rejection keeps the
+    candidate farthest from the failed plans by the kernel evaluate.reject_kernel names."""
+    from ise.params import EvaluateParams
+    from ise.planning.rejection import FeatureKernel, MaskedL2, make_kernel
+    from ise.planning.replanner import run_trial
+    from ise.planning.step import observe
+
+    ctx = _tiny_context("open_box", make_kernel("masked_l2", mask_dilate=1))
+    try:
+        scene = observe(ctx.env, 200_000, "lift")
+        kernel = ctx.kernel.for_scene(scene)
+        region = kernel.region(16, 16)
+        assert 0 < region.sum() < 16 * 16 / 2  # the box, not the frame
+        rng = np.random.default_rng(1)
+        a, b = rng.uniform(-1, 1, (2, 1, 8, 3, 16, 16)).astype(np.float32)
+        outside = b.copy()
+        outside[..., ~region] = -a[..., ~region]  # differ only outside the region: the same distance
+        assert np.allclose(kernel(a, b), kernel(a, outside)) and not np.allclose(pixel_l2(a, b), pixel_l2(a, outside))
+        inside = b.copy()
+        inside[..., region] = a[..., region]
+        assert np.allclose(kernel(a, inside), 0.0, atol=1e-5)
+        with pytest.raises(ValueError, match="for_scene"):
+            MaskedL2(1)(a, b)
+
+        p = EvaluateParams(max_attempts=4, match_layout=False)
+        res = run_trial(ctx, variant("ours"), p, 200_000, "lift")
+        failed = []
+        for call, att in zip(ctx.planner.calls, res["attempts"]):
+            if failed:
+                score = kernel(call["low"], np.stack(failed)).min(axis=1)
+                assert att["picked"] == int(np.argmax(score)) and np.allclose(att["reject_score"], score)
+            failed.append(call["low"][att["picked"]])
+        assert len(res["attempts"]) > 1  # this seed's first attempt fails: rejection ran
+
+        feat = make_kernel("features", retriever=ctx.retriever)
+        assert isinstance(feat, FeatureKernel)
+        d = feat(a, np.concatenate([a, b]))
+        assert d.shape == (1, 2) and np.isclose(d[0, 0], 0.0, atol=1e-5) and d[0, 1] > 0.01
+        with pytest.raises(ValueError, match="Retriever"):
+            make_kernel("features")
+    finally:
+        ctx.env.close()
+
+
 def _old_path():
     import importlib.util
     from pathlib import Path

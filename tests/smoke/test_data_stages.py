@@ -176,9 +176,54 @@ def test_collect_then_encode(tmp_path):
     ray_exp = client.get_experiment_by_name("evaluate-smoke-ray")
     assert len(client.search_runs([ray_exp.experiment_id])) == len(runs)
 
+    # sweep points (stages/sweep.py, as DVC runs sweep_<axis>@<point>): the default point copies evaluate's trials
+    sweeps = tmp_path / "sweeps"
+
+    def sweep(axis, point, params="tests/params_smoke.yaml", out=sweeps):
+        _run(["stages/sweep.py", "--params", str(params), "--axis", axis, "--point", point, "--models", str(models),
+              "--embeddings", str(emb), "--raw", str(raw), "--eval-state", str(tmp_path / "eval_state"),
+              "--state", str(tmp_path / "sweep_state" / axis / point), "--out", str(out / axis / point)], tmp_path)
+        return json.loads((out / axis / point / "summary.json").read_text())
+
+    default = sweep("n_candidates", "2")
+    assert default["default"] and default["reused_trials"] == 2 * 2 and default["status"] == "ok"
+    for task in ("open_box", "push_bar"):
+        ours = json.loads((tmp_path / "eval" / "ours" / f"{task}.json").read_text())
+        assert default["results"][task]["replans"] == ours["replans"][:2]
+    one = sweep("n_candidates", "1")
+    assert not one["default"] and one["reused_trials"] == 0 and one["results"]["push_bar"]["n_trials"] == 2
+    (one_state,) = (tmp_path / "sweep_state" / "n_candidates" / "1").iterdir()
+    attempts = [a for line in (one_state / "ours" / "push_bar.jsonl").read_text().splitlines()
+                for a in json.loads(line)["attempts"]]
+    assert {a["n_candidates"] for a in attempts} == {1}
+    assert sweep("distance", "masked_l2")["status"] == "ok"
+    absent = sweep("distance", "dinov2", out=tmp_path / "sweeps_no_weights")  # no DINOv2 weights here
+    assert absent["status"] == "weights not present" and "hf download" in absent["detail"] and not absent["results"]
+    from transformers import Dinov2Config, Dinov2Model
+
+    Dinov2Model(Dinov2Config(patch_size=14, hidden_size=32, intermediate_size=64, num_hidden_layers=1,
+                             num_attention_heads=2, image_size=224)).save_pretrained(tmp_path / "dinov2-tiny")
+    tiny = tmp_path / "params_dinov2.yaml"
+    tiny.write_text((ROOT / "tests/params_smoke.yaml").read_text().replace(
+        "  reject_kernel: l2\n", f"  reject_kernel: l2\n  reject_weights: {tmp_path / 'dinov2-tiny'}\n", 1))
+    ran = sweep("distance", "dinov2", params=tiny)  # reject_kernel: dinov2 with tiny local weights runs its trials
+    assert ran["status"] == "ok" and ran["results"]["open_box"]["n_trials"] == 2
+    sweep_exp = client.get_experiment_by_name("sweeps-smoke").experiment_id
+    tagged = client.search_runs([sweep_exp], "tags.sweep = 'n_candidates'")
+    assert {r.data.tags["point"] for r in tagged} == {"1", "2"} and all(r.info.status == "FINISHED" for r in tagged)
+
     _run(["stages/report.py", "--params", "tests/params_smoke.yaml", "--eval", str(tmp_path / "eval"),
           "--calibration", "reports/calibration/summary.json", "--conditioning", str(cond / "summary.json"),
-          "--out", str(tmp_path / "tables")], tmp_path)
+          "--sweeps", str(sweeps), "--figures", str(tmp_path / "figures"), "--out", str(tmp_path / "tables")], tmp_path)
+    abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())
+    assert abl["n_candidates"]["default"] == "2"
+    positive = all(default["results"][t]["replans_mean"] > 0 for t in ("open_box", "push_bar"))
+    assert abl["n_candidates"]["points"]["2"]["normalised"] == (1.0 if positive else None)  # undefined over a 0 mean
+    assert abl["n_candidates"]["points"]["1"]["open_box"]["n_trials"] == 2
+    assert abl["distance"]["points"]["dinov2"]["status"] == "ok" and (tmp_path / "figures" / "ablations.png").exists()
+    assert "## n_candidates (evaluate.n_candidates)" in (tmp_path / "tables" / "ablations.md").read_text()
+    # the smoke collection is not what the committed action calibration was fitted on, and Table 1 says so
+    assert "Action calibration not fitted on this collection" in (tmp_path / "tables" / "main.md").read_text()
     table = (tmp_path / "tables" / "main.md").read_text()
     assert "ours" in table and (tmp_path / "tables" / "success_within_k.png").exists()
     cond_table = (tmp_path / "tables" / "conditioning.md").read_text()

@@ -1,0 +1,97 @@
+"""Which setting a finished trial belongs to: the evaluate stage's (and the sweeps') trial cache.
+
+Finished trials are kept in ``<state root>/<hash of their setting>/`` (``data/eval``, persist), so an
+interrupted run resumes after its last finished trial and runs with other params (ablations, sweep
+points) keep their own trials. The video variants' setting covers the evaluate and action params,
+the model and upsampler, the action calibration and every file a trial can execute
+(:func:`ise.deps.code_sha1`: the import walk that checks dvc.yaml's deps, so an edit anywhere on that
+path reruns the trials). The bc / cql variants (policies from `data/baselines`, no video model) keep
+theirs apart, keyed by M, the seeds, the policies and the code a policy trial executes, so retraining a
+baseline does not rerun the video variants' trials or the other way round.
+
+This module is not on a trial's path (the walk from :data:`VIDEO_TRIAL_CODE` does not reach it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from pathlib import Path
+
+from ise.baselines.train import MODEL_FILE
+from ise.constants import CKPT_FILE
+from ise.deps import ROOT, code_sha1
+
+log = logging.getLogger(__name__)
+
+VIDEO_TRIAL_CODE = ("ise/eval/evaluate.py",)
+"""Where the video variants' trials start (the walk from it reaches the planner, retrieval, rejection,
+the action module, the envs and the baselines' policy trial that shares the module)."""
+POLICY_TRIAL_CODE = ("ise/baselines/policy.py",)
+"""Where a bc / cql trial starts (ise/eval/evaluate.py only dispatches it: its own file is added)."""
+
+_NOT_A_SETTING = ("variants", "tasks", "workers", "gif_trials", "n_trials", "n_trials_by_variant", "backend",
+                  "ray_address", "mlflow_experiment")
+"""evaluate params that choose what runs where, not how a trial goes (also what a sweep cannot vary)."""
+
+
+def video_setting(p, action, models: Path, weights: str | None = None) -> dict:
+    """What changes the video variants' results: trials are kept per hash of it. ``weights``: the
+    encode stage's (the retrieval encoder's, with `encode.encoder` other than `pixels`)."""
+    setting = {k: v for k, v in p.model_dump().items() if k not in _NOT_A_SETTING}
+    # read by one kernel only: the other kernels' hashes do not depend on them
+    if p.reject_kernel != "masked_l2":
+        setting.pop("mask_dilate")
+    if p.reject_kernel != "dinov2":
+        setting.pop("reject_weights")
+    setting["action"] = action.model_dump()
+    if weights is not None:  # absent for the offline pixels encoder, so that its hash does not depend on it
+        setting["encode_weights"] = weights
+    setting["model_sha1"] = file_sha1(models / "video" / CKPT_FILE)  # a retrained model starts afresh
+    if p.upsample:
+        setting["upsampler_sha1"] = file_sha1(models / "upsampler" / CKPT_FILE)
+    from ise.action import CALIBRATION_PATH
+
+    setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
+    # every file a video trial can execute (the import walk dvc.yaml's deps are checked with): an edit on
+    # that path, ise/distances.py included, must not reuse old trials
+    setting["code_sha1"] = code_sha1(VIDEO_TRIAL_CODE)
+    return setting
+
+
+def policy_setting(p, policies: list[str], baselines: Path) -> dict:
+    """What changes the bc / cql results: M, the trial seeds, the trained policies (a retrained one
+    starts afresh) and the code a policy trial executes; the video model, the action module and the
+    planning params play no part."""
+    setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {},
+               "code_sha1": code_sha1(POLICY_TRIAL_CODE),
+               "dispatch_sha1": hashlib.sha1((ROOT / "ise/eval/evaluate.py").read_bytes()).hexdigest()}
+    for algo in policies:
+        for task in p.tasks:
+            model = baselines / algo / task / MODEL_FILE
+            if not model.exists():
+                raise SystemExit(f"the {algo} policy {model} is missing: run `dvc repro baselines` with {algo} in "
+                                 f"baselines.algos and {task} in baselines.tasks")
+            setting["policies"][f"{algo}/{task}"] = hashlib.sha1(model.read_bytes()).hexdigest()
+    return setting
+
+
+def file_sha1(path: Path) -> str:
+    if not path.exists():
+        raise SystemExit(f"{path} is missing: run `dvc repro train`")
+    return hashlib.sha1(path.read_bytes()).hexdigest()
+
+
+def setting_hash(setting: dict) -> str:
+    return hashlib.sha1(json.dumps(setting, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def state_dir(root: Path, setting: dict) -> Path:
+    """``root/<hash of setting>/``, so an ablation (`dvc exp run -S evaluate.tau=0.3`) never mixes with or
+    overwrites another's trials."""
+    state = root / setting_hash(setting)
+    state.mkdir(parents=True, exist_ok=True)
+    (state / "params.json").write_text(json.dumps(setting, indent=1, sort_keys=True) + "\n")
+    log.info("finished trials of this setting: %s", state)
+    return state

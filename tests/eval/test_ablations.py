@@ -1,0 +1,101 @@
+"""Sweep points: their params, the reuse of the evaluate stage's trials, and the ablation table's
+numbers (normalised by the default point, paired differences against it)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ise.eval import ablations
+from ise.eval.cache import setting_hash, video_setting
+from ise.params import ParamsError, SweepsParams, load_section
+
+ROOT = Path(__file__).resolve().parents[2]
+TASKS = ["push_bar", "open_box"]
+
+
+def _sweep_stage():
+    spec = importlib.util.spec_from_file_location("sweep_stage", ROOT / "stages" / "sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_point_changes_only_its_key_and_the_default_point_shares_the_evaluate_setting(tmp_path):
+    stage = _sweep_stage()
+    p = load_section(ROOT / "params.yaml", "evaluate")
+    action = load_section(ROOT / "params.yaml", "action")
+    sweeps = load_section(ROOT / "params.yaml", "sweeps")
+    (tmp_path / "video").mkdir()
+    (tmp_path / "video" / "last.ckpt").write_bytes(b"a model")
+    (tmp_path / "upsampler").mkdir()
+    (tmp_path / "upsampler" / "last.ckpt").write_bytes(b"an upsampler")
+    table1 = setting_hash(video_setting(p, action, tmp_path))
+    q, value, default = stage.point_params(p, sweeps, "n_candidates", str(p.n_candidates))
+    assert default and value == p.n_candidates and q.variants == ["ours"] and q.n_trials == sweeps.n_trials
+    assert setting_hash(video_setting(q, action, tmp_path)) == table1  # so its trials are the evaluate stage's
+    q3, value, default = stage.point_params(p, sweeps, "n_candidates", "3")
+    assert not default and q3.n_candidates == 3 and q3.model_dump(exclude={"n_candidates"}) == q.model_dump(
+        exclude={"n_candidates"})
+    assert setting_hash(video_setting(q3, action, tmp_path)) != table1
+    q_avdc, _, default = stage.point_params(p, sweeps, "retrieval_rejection", "avdc")
+    assert q_avdc.variants == ["avdc"] and not default
+    assert setting_hash(video_setting(q_avdc, action, tmp_path)) == table1
+    with pytest.raises(ParamsError, match="not a point"):
+        stage.point_params(p, sweeps, "n_candidates", "9")
+    with pytest.raises(ParamsError, match="no axis 'tau'"):
+        stage.point_params(p, sweeps, "tau", "0.3")
+
+
+def test_reuse_copies_only_missing_trials_below_t(tmp_path):
+    stage = _sweep_stage()
+    src, dst = tmp_path / "eval", tmp_path / "point"
+    (src / "ours").mkdir(parents=True)
+    (src / "ours" / "push_bar.jsonl").write_text("".join(json.dumps({"trial": i, "replans": i}) + "\n" for i in range(5))
+                                                 + '{"trial": 5, "repl')  # a line cut by a kill
+    (dst / "ours").mkdir(parents=True)
+    (dst / "ours" / "push_bar.jsonl").write_text(json.dumps({"trial": 1, "replans": 1}) + "\n")
+    assert stage.reuse_trials(src, dst, "ours", ["push_bar", "open_box"], 3) == 2
+    got = sorted(json.loads(x)["trial"] for x in (dst / "ours" / "push_bar.jsonl").read_text().splitlines())
+    assert got == [0, 1, 2]
+    assert stage.reuse_trials(src, dst, "ours", ["push_bar"], 3) == 0  # nothing left to copy
+
+
+def _point(value, default, replans_by_task, status="ok"):
+    results = {t: {"replans_mean": float(np.mean(r)), "replans_sem": float(np.std(r, ddof=1) / np.sqrt(len(r))),
+                   "n_trials": len(r), "success_rate": 1.0, "replans": list(r)} for t, r in replans_by_task.items()}
+    return {"value": value, "default": default, "status": status, "key": "evaluate.n_candidates", "variant": "ours",
+            "results": results if status == "ok" else {}}
+
+
+def test_the_table_normalises_by_the_default_point_and_pairs_trials_with_it():
+    base = {"push_bar": [4, 6, 5, 7], "open_box": [1, 0, 2, 1]}
+    double = {t: [2 * x for x in r] for t, r in base.items()}
+    points = {"n_candidates": [_point(1, False, double), _point(2, True, base),
+                               {"value": 3, "status": "not run", "results": {}, "default": None}],
+              "distance": [_point("l2", True, base), _point("dinov2", False, {}, status="weights not present")]}
+    s = ablations.summarise(points, TASKS)
+    n = s["n_candidates"]
+    assert n["default"] == "2" and n["points"]["2"]["normalised"] == pytest.approx(1.0)
+    assert n["points"]["1"]["normalised"] == pytest.approx(2.0)  # twice the replans on every task
+    d = n["points"]["1"]["push_bar"]["vs_default"]
+    assert d["mean"] == pytest.approx(5.5) and d["n"] == 4 and d["separated"]
+    se = np.std(base["push_bar"], ddof=1) / 2 / 5.5, np.std(base["open_box"], ddof=1) / 2 / 1.0
+    assert n["points"]["1"]["normalised_sem"] == pytest.approx(np.hypot(*se) / 2)
+    assert n["points"]["3"]["status"] == "not run" and n["points"]["3"]["normalised"] is None
+    assert s["distance"]["points"]["dinov2"]["status"] == "weights not present"
+    md = ablations.markdown(s, TASKS)
+    assert "| **2** (default) | 4 |" in md and "worse on 2, better on 0 of 2" in md
+    assert "| dinov2 | – |" in md and "weights not present" in md
+    assert "\\begin{tabular}" in ablations.latex(s, TASKS)
+
+
+def test_a_sweep_key_that_is_not_a_setting_is_refused():
+    with pytest.raises(ValueError, match="cannot be swept"):
+        SweepsParams.model_validate({"axes": {"t": {"key": "evaluate.n_trials", "values": [10, 30]}}})
+    with pytest.raises(ValueError, match="not a valid evaluate.reject_kernel"):
+        SweepsParams.model_validate({"axes": {"d": {"key": "evaluate.reject_kernel", "values": ["l1"]}}})
