@@ -29,6 +29,8 @@ import os
 import time
 from pathlib import Path
 
+from ise.encoders import make_encoder
+from ise.encoders.base import WeightsNotFoundError
 from ise.eval.cache import policy_setting, setting_hash, state_dir, video_setting
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS, EvaluateParams, ParamsError, load_section
@@ -98,13 +100,10 @@ def _weights_problem(q) -> str | None:
     """Why a `dinov2` rejection distance cannot run here (None: its weights, `evaluate.reject_weights`, load)."""
     if q.reject_kernel != "dinov2":
         return None
-    from ise.encoders import make_encoder
-    from ise.encoders.base import WeightsNotFoundError
-
     try:
         make_encoder("dinov2", weights=q.reject_weights)
     except WeightsNotFoundError as e:
-        return str(e)
+        return f"{e}\nFor this rejection distance set `evaluate.reject_weights` (not encode.weights, the retrieval encoder's)."
     return None
 
 
@@ -141,6 +140,9 @@ def main(argv: list[str] | None = None) -> None:
         log.warning("sweep %s point %s runs nothing: %s", args.axis, args.point, problem)
         summary.update(status="weights not present", detail=problem, results={})
         (out / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True) + "\n")
+        state = Path(args.state)  # the stage's output exists (DVC requires it), holding why it is empty
+        state.mkdir(parents=True, exist_ok=True)
+        (state / "status.json").write_text(json.dumps({"status": "weights not present"}) + "\n")
         return
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights,
              "baselines": args.baselines}

@@ -17,6 +17,7 @@ constants, so a calibration file keeps decoding the way it was fitted.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -41,8 +42,6 @@ def load_calibration(path: str | Path | None = None) -> dict[str, dict[str, Any]
 
 
 def _rows_sha1(keys, guesses, successes) -> str:
-    import hashlib
-
     blob = "\n".join(f"{k} {float(g)!r} {bool(s)}" for k, g, s in sorted(zip(keys, guesses, successes)))
     return hashlib.sha1(blob.encode()).hexdigest()
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ise.eval import paper
 from ise.eval.metrics import paired_difference
+from ise.plots import pyplot
 
 MISSING = "–"
 
@@ -181,8 +182,6 @@ def plot(s: dict, path: Path) -> None:
     """The paper's Figure 5 layout: one panel per sweep, the normalised replans of each point with its
     error bar (the default point is 1 by construction, drawn dark); the paper's values as crosses where
     it gives them."""
-    from ise.plots import pyplot
-
     plt = pyplot()
     names = list(s)
     fig, axes = plt.subplots(1, max(1, len(names)), figsize=(3.6 * max(1, len(names)), 3.4), squeeze=False)

@@ -18,6 +18,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ise.distances import distances
+from ise.encoders import make_encoder
+from ise.encoders.base import WeightsNotFoundError
 
 Kernel = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (n, ...) candidates, (m, ...) videos -> (n, m)
 
@@ -105,9 +107,6 @@ def make_kernel(name: str, retriever=None, weights: str | None = None, mask_dila
     if name == "masked_l2":
         return MaskedL2(mask_dilate)
     if name == "dinov2":
-        from ise.encoders import make_encoder
-        from ise.encoders.base import WeightsNotFoundError
-
         try:
             return DinoKernel(make_encoder("dinov2", weights=weights))
         except WeightsNotFoundError as e:

@@ -199,6 +199,8 @@ def test_collect_then_encode(tmp_path):
     assert sweep("distance", "masked_l2")["status"] == "ok"
     absent = sweep("distance", "dinov2", out=tmp_path / "sweeps_no_weights")  # no DINOv2 weights here
     assert absent["status"] == "weights not present" and "hf download" in absent["detail"] and not absent["results"]
+    assert "evaluate.reject_weights" in absent["detail"]
+    assert (tmp_path / "sweep_state" / "distance" / "dinov2" / "status.json").exists()  # DVC needs the output
     from transformers import Dinov2Config, Dinov2Model
 
     Dinov2Model(Dinov2Config(patch_size=14, hidden_size=32, intermediate_size=64, num_hidden_layers=1,
