@@ -24,10 +24,11 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro test bench ui clean
+.PHONY: help venv check-egl repro data-scale test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
+	@echo "make data-scale the data-scale ablation (experiments/data_scale/dvc.yaml), then the report"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
 	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
@@ -66,6 +67,13 @@ check-egl: venv
 
 repro: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro
+
+# The data-scale ablation (params data_scale): its own pipeline, never part of `dvc repro`; the report
+# reads its results without a declared dep (which would put them upstream of the default pipeline), so
+# it is rerun here.
+data-scale: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/data_scale/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.
 test: venv check-egl

@@ -326,6 +326,8 @@ stages:
       - report
       - sweeps
       - evaluate.tasks
+      - data_scale.variants
+      - data_scale.label
     outs:
       - reports/tables:
           cache: false

@@ -182,6 +182,15 @@ sweeps:                 # ablations (design §2): each value of an axis is a DVC
     n_candidates: {key: evaluate.n_candidates, values: [1, 2, 3, 4, 5], variant: ours}
     attract: {key: variant, values: [ours, attract]}
 
+data_scale:             # the data-scale ablation: its own pipeline (experiments/data_scale/dvc.yaml), run by `make data-scale`
+  full: paper           # the preset whose failures per task are 100 % (6000, 6000, 1560, 20, 20)
+  cut: paper28          # the preset whose failures the subset keeps, as a fraction of full's (1/6, 1/6, 5/6, 1, 1); every success kept
+  seed: 0               # which failures stay (spread evenly over the objects)
+  label: 28%            # the subset's point in reports/tables/ablations.* and MLflow (tags.point)
+  variants: [avdc, ours, bc, cql]  # evaluated on the subset's model and policies (100 %: the evaluate stage's)
+  n_trials: 30          # T per (variant, task), Table 1's seeds and θ
+  mlflow_experiment: data_scale
+
 report:
   variants: [cql, bc, avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection]
   reference: ours       # normalised overall divides by this variant's mean

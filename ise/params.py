@@ -45,6 +45,7 @@ __all__ = [
     "CalibrateParams",
     "BaselinesParams",
     "CollectParams",
+    "DataScaleParams",
     "ConditioningParams",
     "EncodeParams",
     "EvaluateParams",
@@ -138,11 +139,14 @@ class CalibrateParams(SectionModel):
     """MLflow experiment the calibration runs are logged to."""
 
 
+Preset = Literal["default", "paper", "paper28"]  # the collect presets (ise/data/collect.py PRESETS)
+
+
 @section("collect")
 class CollectParams(SectionModel):
     """Scripted data collection into `data/raw/<task>/*.tar` and `data/raw/index.parquet` (design §3)."""
 
-    preset: Literal["default", "paper", "paper28"] = "default"
+    preset: Preset = "default"
     """Layouts × θ values × failures per task (`ise/data/collect.py` PRESETS): `paper` is the paper's
     design (10 layouts × the whole θ grid, each object failing with every other value: 6000/250,
     6000/250, 1560/130, 20/20, 20/20 failed/successful), `paper28` its 28 % variant, `default` sized
@@ -703,6 +707,32 @@ class SweepsParams(SectionModel):
     """Trials per (point, task) with GIFs in MLflow."""
     mlflow_experiment: str = Field("sweeps", min_length=1)
     """MLflow experiment of the sweeps' runs (tagged `sweep` and `point`)."""
+
+
+@section("data_scale")
+class DataScaleParams(SectionModel):
+    """The data-scale ablation (the paper's 28 % vs 100 % table): a subset of the collection (every
+    success kept, failures cut per task in the ratio of two collect presets), its own encode, train,
+    baselines and evaluation. A separate pipeline (`experiments/data_scale/dvc.yaml`, run by `make
+    data-scale`), not part of the default `dvc repro`; the report adds it to the ablations where its
+    results exist (`reports/data_scale/`)."""
+
+    full: Preset = "paper"
+    """The collect preset whose failures per task count as 100 % (the paper's: 6000, 6000, 1560, 20, 20)."""
+    cut: Preset = "paper28"
+    """The preset whose failures per task the subset keeps, as a fraction of `full`'s (paper28: 1000,
+    1000, 1300, 20, 20, so push and pick bar keep 1/6 of their failures, slide brick 5/6, box and faucet
+    all)."""
+    seed: int = Field(0, ge=0)
+    """Which failures are kept (spread evenly over the objects, in a random order seeded by this)."""
+    label: str = Field("28%", min_length=1)
+    """The subset's point label in the ablation table and MLflow (`tags.point`)."""
+    variants: list[Variant] = Field(default_factory=lambda: ["avdc", "ours", "bc", "cql"], min_length=1)
+    """Variants evaluated on the subset's model and policies (100 %: the evaluate stage's results)."""
+    n_trials: int = Field(30, ge=1)
+    """T per (variant, task); trial i has the seed and θ of Table 1's trial i."""
+    mlflow_experiment: str = Field("data_scale", min_length=1)
+    """MLflow experiment of its evaluation runs (tagged `sweep` = data_scale, `point` = `label`)."""
 
 
 # --- loading ---------------------------------------------------------------------------------------

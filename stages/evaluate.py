@@ -17,17 +17,12 @@ the setting hashed covers).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
-import time
 from pathlib import Path
 
-from ise.action import check_fitted_data
-from ise.data.index import read_index
-from ise.eval.cache import policy_setting, state_dir, video_setting
-from ise.eval.evaluate import evaluate_all
-from ise.params import BASELINE_ALGOS, load_section
+from ise.eval.run import evaluate_variants
+from ise.params import load_section
 from ise.tracking import stop_on_sigterm
 
 log = logging.getLogger("evaluate")
@@ -52,35 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     log.info("params: %s", p.model_dump())
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights,
              "baselines": args.baselines}
-    policies = [v for v in p.variants if v in BASELINE_ALGOS]  # bc / cql: no video model, their own setting
-    plans = [v for v in p.variants if v not in policies]
-    t0 = time.perf_counter()
-    check = calibration_check(Path(args.raw))
-    summaries = {}
-    if plans:
-        state = state_dir(Path(args.state), video_setting(p, action, Path(args.models), weights))
-        summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, paths, state, Path(args.out)))
-    if policies:
-        state = state_dir(Path(args.state), policy_setting(p, policies, Path(args.baselines)))
-        summaries.update(evaluate_all(p.model_copy(update={"variants": policies}), action, paths, state, Path(args.out)))
-    summaries = {v: summaries[v] for v in p.variants}
-    brief = {v: {t: {k: s[k] for k in ("replans_mean", "replans_sem", "success_rate", "n_trials")}
-                 for t, s in ts.items()} for v, ts in summaries.items()}
-    out = {"results": brief, "calibration_check": check, "stage_seconds": round(time.perf_counter() - t0, 1)}
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "summary.json").write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
-    log.info("wrote %s", Path(args.out) / "summary.json")
-
-
-def calibration_check(raw: Path) -> dict[str, str]:
-    """Was the committed action calibration fitted on this collection's videos? Per task "ok" or what
-    differs (logged as a warning: the decoder then reads plans with constants fitted on other data)."""
-    problems = check_fitted_data(read_index(raw / "index.parquet"))
-    for task, problem in problems.items():
-        if problem:
-            log.warning("the action calibration of %s was not fitted on %s: %s; refit it with "
-                        "`python benchmarks/action.py --fit` (then commit ise/action/calibration.json)", task, raw, problem)
-    return {t: problem or "ok" for t, problem in problems.items()}
+    evaluate_variants(p, action, paths, Path(args.state), Path(args.out))
 
 
 if __name__ == "__main__":

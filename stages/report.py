@@ -15,7 +15,10 @@ conditioning stage's summary, `<out>/conditioning.md`: do plans depend on the st
 success and guess error with the null, own and same-θ embeddings on unseen layouts, beside val/loss gaps).
 The sweep stages' points (`--sweeps`, params `sweeps.axes`) give `<out>/ablations.{md,tex,json}` and
 `<figures>/ablations.png` (the paper's Figure 5 layout, a DVC plot), logged with the tables to an MLflow
-run of experiment `sweeps.mlflow_experiment` (tagged `sweep` = `report`).
+run of experiment `sweeps.mlflow_experiment` (tagged `sweep` = `report`). The data-scale ablation's
+results (`--data-scale`, written by `make data-scale`: experiments/data_scale/dvc.yaml) add the sweep
+`data_scale` where they exist: read, not a declared dep, so that the default pipeline never runs that
+pipeline (`make data-scale` reruns this stage after it).
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--conditioning", default="reports/conditioning/summary.json",
                         help="the conditioning stage's summary (skipped with a warning where absent)")
     parser.add_argument("--sweeps", default="reports/sweeps", help="the sweep stages' outputs")
+    parser.add_argument("--data-scale", default="reports/data_scale",
+                        help="the data-scale pipeline's reports (its subset.json and eval/); absent: 'not run'")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -78,7 +83,10 @@ def main(argv: list[str] | None = None) -> None:
 
     sweeps = load_section(args.params, "sweeps")
     tasks = sweeps.tasks or load_section(args.params, "evaluate").tasks
-    abl = ablations.summarise(ablations.load_points(Path(args.sweeps), sweeps.axes), tasks)
+    points = ablations.load_points(Path(args.sweeps), sweeps.axes)
+    ds = load_section(args.params, "data_scale")
+    points["data_scale"] = ablations.load_data_scale(Path(args.eval), Path(args.data_scale), ds.variants, ds.label, tasks)
+    abl = ablations.summarise(points, tasks)
     (out / "ablations.md").write_text(ablations.markdown(abl, tasks))
     (out / "ablations.tex").write_text(ablations.latex(abl, tasks))
     (out / "ablations.json").write_text(json.dumps(abl, indent=1, sort_keys=True) + "\n")

@@ -167,6 +167,15 @@ sweeps:
     n_candidates: {key: evaluate.n_candidates, values: [1, 2], variant: ours}
     distance: {key: evaluate.reject_kernel, values: [l2, masked_l2, dinov2], variant: ours}
 
+data_scale:
+  full: paper
+  cut: paper28
+  seed: 0
+  label: 28%
+  variants: [avdc, ours]
+  n_trials: 2
+  mlflow_experiment: data_scale-smoke
+
 report:
   variants: [avdc, ours, ours_refine]
   reference: ours

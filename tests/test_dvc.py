@@ -68,44 +68,70 @@ def _script(stage: str) -> str:
     return "stages/sweep.py" if stage.startswith("sweep_") else f"stages/{stage}.py"
 
 
-def _stages() -> dict:
-    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    assert stages, "dvc.yaml has no stages"
+PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml")
+"""The default pipeline and the data-scale ablation's (its stages run from the repository root)."""
+
+
+def _stages(file: str = "dvc.yaml") -> dict:
+    stages = yaml.safe_load((ROOT / file).read_text())["stages"]
+    assert stages, f"{file} has no stages"
     return stages
 
 
+def _all_stages() -> list[tuple[str, str, dict]]:
+    """(where, name, stage) of every pipeline's stages; ``where`` names the file for the messages."""
+    out = []
+    for file in PIPELINES:
+        for name, stage in _stages(file).items():
+            if file != "dvc.yaml":
+                assert stage.get("wdir") == "../..", f"{file}:{name} must run from the repository root (wdir: ../..)"
+            out.append((name if file == "dvc.yaml" else f"{file}:{name}", name, stage))
+    return out
+
+
 def test_every_stage_is_a_script_named_after_it_and_its_deps_exist():
-    stages = _stages()
-    outs = {next(iter(o)) if isinstance(o, dict) else o for st in stages.values()
+    stages = _all_stages()
+    outs = {next(iter(o)) if isinstance(o, dict) else o for _, _, st in stages
             for kind in ("outs", "metrics", "plots") for o in st.get(kind, [])}
-    for name, stage in stages.items():
+    for where, name, stage in stages:
         script = _script(name)
-        assert (ROOT / script).exists(), f"stage {name}: {script} is missing"
-        assert script in stage["cmd"], f"stage {name}: cmd does not run {script}"
-        assert script in stage.get("deps", []), f"stage {name}: {script} is not a dep"
+        assert (ROOT / script).exists(), f"stage {where}: {script} is missing"
+        assert script in stage["cmd"], f"stage {where}: cmd does not run {script}"
+        assert script in stage.get("deps", []), f"stage {where}: {script} is not a dep"
         for dep in stage.get("deps", []):
             inside = any(o.startswith(dep.rstrip("/") + "/") for o in outs)  # a folder of stages' outputs
             assert (ROOT / dep).exists() or dep in outs or inside, (
-                f"stage {name}: dep {dep} is neither a file nor a stage's output")
+                f"stage {where}: dep {dep} is neither a file nor a stage's output")
+
+
+def test_no_default_stage_depends_on_the_data_scale_pipeline():
+    # DVC links stages across dvc.yaml files: a root stage depending on an output of the data-scale
+    # pipeline would make the default `dvc repro` run it
+    ds_outs = {next(iter(o)) if isinstance(o, dict) else o for st in _stages(PIPELINES[1]).values()
+               for kind in ("outs", "metrics", "plots") for o in st.get(kind, [])}
+    for name, stage in _stages().items():
+        for dep in stage.get("deps", []):
+            assert not any(dep == o or o.startswith(dep.rstrip("/") + "/") or dep.startswith(o + "/") for o in ds_outs), (
+                f"stage {name}: dep {dep} is (or holds) an output of {PIPELINES[1]}")
 
 
 def test_deps_cover_every_module_a_stage_can_import():
-    for name, stage in _stages().items():
+    for where, name, stage in _all_stages():
         files = reachable_files(ROOT / _script(name))
         missing = sorted(p.relative_to(ROOT).as_posix() for p in files if not _covered(p, stage.get("deps", [])))
-        assert not missing, f"stage {name} can execute {missing} but dvc.yaml deps do not cover them"
+        assert not missing, f"stage {where} can execute {missing} but its deps do not cover them"
 
 
 def test_params_cover_every_section_a_stage_loads():
-    for name, stage in _stages().items():
+    for where, name, stage in _all_stages():
         declared = _declared_params(stage)
         for path in reachable_files(ROOT / _script(name)):
             if path.suffix != ".py" or path == ROOT / "ise" / "params.py":  # the loader itself, not a reader
                 continue
             for section in _sections_loaded(path):
                 assert section in declared or any(d.startswith(section + ".") for d in declared), (
-                    f"stage {name}: {path.relative_to(ROOT)} loads params section {section!r}, "
-                    f"but dvc.yaml lists neither {section!r} nor one of its keys under params")
+                    f"stage {where}: {path.relative_to(ROOT)} loads params section {section!r}, "
+                    f"but its params list neither {section!r} nor one of its keys under params")
 
 
 def test_the_walk_follows_function_level_and_relative_imports(tmp_path):
@@ -142,7 +168,7 @@ def test_every_params_key_is_read_by_a_stage_that_loads_its_section():
 
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     readers: dict[str, set[Path]] = {}
-    for name in _stages():
+    for _, name, _ in _all_stages():
         files = reachable_files(ROOT / _script(name))
         loaded = set().union(*(_sections_loaded(f) for f in files if f.suffix == ".py" and f.name != "params.py"))
         for section in loaded:

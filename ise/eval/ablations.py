@@ -32,9 +32,15 @@ PAPER_FINDINGS: dict[str, str] = {
 }
 """The paper's finding per sweep (its Figure 5, Attract vs Reject table and data-scale table)."""
 
+FULL = "100%"
+"""The data-scale point of the whole collection (the evaluate stage's results)."""
+
 PAPER_POINTS: dict[str, dict[str, dict[str, float]]] = {
     "attract": {"attract": {**paper.ATTRACT_VS_REJECT["attract"], "normalised": paper.ATTRACT_VS_REJECT_OVERALL["attract"]},
                 "ours": {**paper.ATTRACT_VS_REJECT["ours"], "normalised": paper.ATTRACT_VS_REJECT_OVERALL["ours"]}},
+    # the paper gives the means only; the normalised is the mean of its per-task ratios, computed here
+    "data_scale": {f"ours {round(100 * f)}%": {**m, "normalised": sum(m[t] / paper.SCALING[1.0][t] for t in m) / len(m)}
+                   for f, m in paper.SCALING.items()},
 }
 """The paper's numbers per sweep and point where it gives them (Figure 5 gives bars only)."""
 PAPER_TRIALS: dict[str, int] = {"attract": 80}
@@ -57,13 +63,46 @@ def load_points(root: Path, axes: Mapping[str, object]) -> dict[str, list[dict]]
     return out
 
 
+def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str], label: str,
+                    tasks: Sequence[str]) -> list[dict]:
+    """The data-scale sweep's points, in the sweep stages' summary form: per variant, ``"<variant> 100%"``
+    (the evaluate stage's results, ``full_eval/<variant>/<task>.json``) and ``"<variant> <label>"`` (the
+    data-scale pipeline's, ``subset_root/eval/``; "not run" where absent), each subset point paired with
+    its variant's 100 % point. The default point is ``ours 100%``."""
+    subset_root = Path(subset_root)
+    info_path = subset_root / "subset.json"
+    info = json.loads(info_path.read_text()) if info_path.exists() else None
+    points = []
+    for v in variants:
+        for point_label, root in ((FULL, Path(full_eval)), (label, subset_root / "eval")):
+            results = {}
+            for t in tasks:
+                path = root / v / f"{t}.json"
+                if path.exists():
+                    r = json.loads(path.read_text())
+                    results[t] = {k: r[k] for k in ("replans_mean", "replans_sem", "success_rate", "n_trials", "replans")}
+            point = {"value": f"{v} {point_label}", "variant": v, "key": "data: every success, failures cut",
+                     "default": v == "ours" and point_label == FULL, "results": results,
+                     "status": "ok" if len(results) == len(tasks) else "not run"}
+            if point_label != FULL:
+                point["against"] = f"{v} {FULL}"
+                if point["status"] != "ok":
+                    point["detail"] = f"no results under {root}: run `make data-scale`"
+                elif info is not None:
+                    point["episode_share"] = info["episode_share_all"]
+            points.append(point)
+    return points
+
+
 def summarise(points: Mapping[str, list[dict]], tasks: Sequence[str]) -> dict:
     """``reports/tables/ablations.json``: {sweep: {"key", "variant", "default", "finding", "paper",
-    "points": {label: {task: {"replans_mean", "replans_sem", "n_trials", "vs_default"}, "normalised",
-    "normalised_sem", "status", "default"}}}}."""
+    "points": {label: {task: {"replans_mean", "replans_sem", "n_trials", "vs_default"[, "vs_against"]},
+    "normalised", "normalised_sem", "status", "default"[, "against"]}}}}. A point with ``against`` (the
+    data-scale subsets: the same variant on the whole data) is also paired with that point."""
     out = {}
     for name, pts in points.items():
         default = next((p for p in pts if p.get("default") and p.get("status") == "ok"), None)
+        by_label = {str(p["value"]): p for p in pts if p.get("status") == "ok"}
         summary = {"key": next((p.get("key") for p in pts if p.get("key")), None), "default": None,
                    "finding": PAPER_FINDINGS.get(name), "paper": PAPER_POINTS.get(name), "points": {}}
         if default is not None:
@@ -74,6 +113,10 @@ def summarise(points: Mapping[str, list[dict]], tasks: Sequence[str]) -> dict:
                           "variant": p.get("variant"), "normalised": None, "normalised_sem": None}
             if p.get("detail"):
                 cell["detail"] = p["detail"]
+            for extra in ("against", "episode_share"):
+                if extra in p:
+                    cell[extra] = p[extra]
+            against = by_label.get(p.get("against"))
             ratios, ses = [], []
             for task in tasks:
                 r = p.get("results", {}).get(task)
@@ -88,6 +131,10 @@ def summarise(points: Mapping[str, list[dict]], tasks: Sequence[str]) -> dict:
                     if d["replans_mean"] > 0:
                         ratios.append(r["replans_mean"] / d["replans_mean"])
                         ses.append(c["vs_default"]["sem"] / d["replans_mean"])
+                a = against["results"].get(task) if against is not None else None
+                if a is not None:
+                    n = min(len(r["replans"]), len(a["replans"]))
+                    c["vs_against"] = paired_difference(r["replans"][:n], a["replans"][:n])
                 cell[task] = c
             if ratios and len(ratios) == len(tasks):
                 cell["normalised"] = sum(ratios) / len(ratios)
@@ -101,20 +148,23 @@ def _cell(c: dict | None, default: bool) -> str:
     if c is None:
         return MISSING
     s = f"{c['replans_mean']:.2f} ± {c['replans_sem']:.2f}"
-    d = c.get("vs_default")
+    d = c.get("vs_against", c.get("vs_default"))
     if d is not None and not default:
         s += f" ({d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''})"
     return s
 
 
 def _verdict(cell: dict, tasks: Sequence[str]) -> str:
-    """Against the default point: on how many tasks the point needs more / fewer replans at 2 s.e."""
-    diffs = [cell[t]["vs_default"] for t in tasks if isinstance(cell.get(t), dict) and cell[t]["vs_default"]]
+    """Against the default point (or the point's ``against``): on how many tasks the point needs more /
+    fewer replans at 2 s.e."""
+    diffs = [cell[t].get("vs_against", cell[t]["vs_default"]) for t in tasks if isinstance(cell.get(t), dict)]
+    diffs = [d for d in diffs if d]
     if not diffs:
         return MISSING
     worse = sum(d["separated"] and d["mean"] > 0 for d in diffs)
     better = sum(d["separated"] and d["mean"] < 0 for d in diffs)
-    return f"worse on {worse}, better on {better} of {len(diffs)}"
+    verdict = f"worse on {worse}, better on {better} of {len(diffs)}"
+    return f"vs {cell['against']}: {verdict}" if cell.get("against") else verdict
 
 
 def markdown(s: dict, tasks: Sequence[str]) -> str:
@@ -128,6 +178,13 @@ def markdown(s: dict, tasks: Sequence[str]) -> str:
         lines += [f"## {name} ({sw['key']})", ""]
         if sw["finding"]:
             lines += [f"Paper: {sw['finding']}.", ""]
+        paired = [c for c in sw["points"].values() if c.get("against")]
+        if paired:
+            shares = sorted({c["episode_share"] for c in paired if "episode_share" in c})
+            share = f" (here {100 * shares[0]:.0f} % of the episodes)" if len(shares) == 1 else ""
+            lines += [f"Points with a subset of the data{share}: the brackets and the last column compare them with "
+                      "the same variant on the whole collection (same trials); the normalised column still divides by "
+                      "the default point.", ""]
         header = ["point", "T", *[t.replace("_", " ") for t in tasks], "normalised", "against the default"]
         lines += ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
         for label, cell in sw["points"].items():
@@ -169,7 +226,7 @@ def latex(s: dict, tasks: Sequence[str]) -> str:
                 if c is None:
                     vals.append(MISSING)
                     continue
-                d = c["vs_default"]
+                d = c.get("vs_against", c["vs_default"])
                 star = "$^*$" if d is not None and d["separated"] and not cell["default"] else ""
                 vals.append(f"{c['replans_mean']:.2f} $\\pm$ {c['replans_sem']:.2f}{star}")
             norm = MISSING if cell["normalised"] is None else f"{cell['normalised']:.2f}"

@@ -99,3 +99,34 @@ def test_a_sweep_key_that_is_not_a_setting_is_refused():
         SweepsParams.model_validate({"axes": {"t": {"key": "evaluate.n_trials", "values": [10, 30]}}})
     with pytest.raises(ValueError, match="not a valid evaluate.reject_kernel"):
         SweepsParams.model_validate({"axes": {"d": {"key": "evaluate.reject_kernel", "values": ["l1"]}}})
+
+
+def _eval_record(root: Path, variant: str, task: str, replans: list[int]) -> None:
+    (root / variant).mkdir(parents=True, exist_ok=True)
+    r = {"variant": variant, "task": task, "replans": replans, "replans_mean": float(np.mean(replans)),
+         "replans_sem": float(np.std(replans, ddof=1) / np.sqrt(len(replans))), "success_rate": 1.0,
+         "n_trials": len(replans)}
+    (root / variant / f"{task}.json").write_text(json.dumps(r))
+
+
+def test_data_scale_pairs_each_subset_with_its_variant_on_the_whole_data(tmp_path):
+    full, scale = tmp_path / "eval", tmp_path / "data_scale"
+    for task in TASKS:
+        _eval_record(full, "ours", task, [1, 2, 1, 2])
+        _eval_record(full, "avdc", task, [4, 4, 5, 5])
+        _eval_record(scale / "eval", "ours", task, [3, 4, 3, 4])  # +2 on every trial
+    (scale / "subset.json").write_text(json.dumps({"episode_share_all": 0.65}))
+    points = ablations.load_data_scale(full, scale, ["avdc", "ours"], "28%", TASKS)
+    assert [p["value"] for p in points] == ["avdc 100%", "avdc 28%", "ours 100%", "ours 28%"]
+    assert points[1]["status"] == "not run" and "make data-scale" in points[1]["detail"]
+    s = ablations.summarise({"data_scale": points}, TASKS)["data_scale"]
+    assert s["default"] == "ours 100%"
+    cell = s["points"]["ours 28%"]
+    assert cell["against"] == "ours 100%" and cell["episode_share"] == 0.65
+    for task in TASKS:
+        assert cell[task]["vs_against"]["mean"] == pytest.approx(2.0) and cell[task]["vs_against"]["separated"]
+    assert cell["normalised"] == pytest.approx(3.5 / 1.5)
+    assert "vs_against" not in s["points"]["avdc 100%"]["push_bar"]  # the whole-data points: against the default
+    md = ablations.markdown({"data_scale": s}, TASKS)
+    assert "here 65 % of the episodes" in md and "vs ours 100%: worse on 2, better on 0 of 2" in md
+    assert "| paper: ours 28% |" in md and "not run" in md

@@ -214,10 +214,34 @@ def test_collect_then_encode(tmp_path):
     tagged = client.search_runs([sweep_exp], "tags.sweep = 'n_candidates'")
     assert {r.data.tags["point"] for r in tagged} == {"1", "2"} and all(r.info.status == "FINISHED" for r in tagged)
 
+    # the data-scale pipeline's subset and evaluation (experiments/data_scale/dvc.yaml; its encode, train and
+    # baselines are the root stages' scripts on the subset): the tiny model with the subset's retrieval database
+    ds = tmp_path / "data_scale"
+    _run(["stages/subset.py", "--params", "tests/params_smoke.yaml", "--raw", str(raw), "--out", str(ds / "raw"),
+          "--report", str(ds / "reports" / "subset.json")], tmp_path)
+    info = json.loads((ds / "reports" / "subset.json").read_text())
+    assert info["subset"]["open_box"] == info["full"]["open_box"]  # box and faucet keep every failure
+    assert info["subset"]["push_bar"]["successes"] == info["full"]["push_bar"]["successes"]
+    assert info["subset"]["push_bar"]["failures"] == round(info["full"]["push_bar"]["failures"] / 6)
+    _run(["stages/encode.py", "--params", "tests/params_smoke.yaml", "--raw", str(ds / "raw"), "--out",
+          str(ds / "embeddings"), "--report", str(ds / "reports" / "encode.json")], tmp_path)
+    _run(["stages/data_scale.py", "--params", "tests/params_smoke.yaml", "--models", str(models), "--embeddings",
+          str(ds / "embeddings"), "--raw", str(ds / "raw"), "--state", str(ds / "state"),
+          "--out", str(ds / "reports" / "eval")], tmp_path)
+    assert json.loads((ds / "reports" / "eval" / "ours" / "push_bar.json").read_text())["n_trials"] == 2
+    ds_runs = client.search_runs([client.get_experiment_by_name("data_scale-smoke").experiment_id],
+                                 "tags.sweep = 'data_scale'")
+    assert ds_runs and {r.data.tags["point"] for r in ds_runs} == {"28%"}
+
     _run(["stages/report.py", "--params", "tests/params_smoke.yaml", "--eval", str(tmp_path / "eval"),
           "--calibration", "reports/calibration/summary.json", "--conditioning", str(cond / "summary.json"),
-          "--sweeps", str(sweeps), "--figures", str(tmp_path / "figures"), "--out", str(tmp_path / "tables")], tmp_path)
+          "--sweeps", str(sweeps), "--data-scale", str(ds / "reports"), "--figures", str(tmp_path / "figures"),
+          "--out", str(tmp_path / "tables")], tmp_path)
     abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())
+    scale = abl["data_scale"]["points"]
+    assert scale["ours 28%"]["status"] == "ok" and scale["ours 28%"]["against"] == "ours 100%"
+    assert scale["ours 28%"]["push_bar"]["n_trials"] == 2 and "vs_against" in scale["ours 28%"]["push_bar"]
+    assert abl["data_scale"]["default"] == "ours 100%" and scale["avdc 28%"]["status"] == "ok"
     assert abl["n_candidates"]["default"] == "2"
     positive = all(default["results"][t]["replans_mean"] > 0 for t in ("open_box", "push_bar"))
     assert abl["n_candidates"]["points"]["2"]["normalised"] == (1.0 if positive else None)  # undefined over a 0 mean
