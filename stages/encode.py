@@ -60,6 +60,15 @@ def main(argv: list[str] | None = None) -> None:
         emb = build_task_embeddings(rows, np.concatenate(feats), p.pca_dim, encoder.distance)
         save_embeddings(Path(args.out) / p.encoder / f"{task}.npz", emb)
         continuous = get_spec(task).continuous
+        if not ((emb["split"] != "train") & ~emb["success"]).any():
+            # a small collection (or a data-scale subset) can leave no held-out failure to query with:
+            # the embeddings stand, the retrieval measurement does not
+            log.warning("%s: no failed interaction of a val / test object to query with: retrieval quality not "
+                        "measured (collect more layouts or failures)", task)
+            report[task] = {"n_queries": 0, "encoder": p.encoder, "n_objects": int(len(emb["object_ids"])),
+                            "note": "no held-out failure to query with"}
+            timing[task] = round(time.perf_counter() - t0, 2)
+            continue
         q = retrieval_quality(emb, taus, continuous)
         head = q["by_tau"][f"{p.tau:g}"]["expected"]
         names = ("retrieval_error", "random_error") if continuous else ("exact_match", "random_match")

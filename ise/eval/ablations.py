@@ -154,6 +154,10 @@ def _cell(c: dict | None, default: bool) -> str:
     return s
 
 
+def _number(x) -> str:
+    return MISSING if x is None else f"{x:.2f}"
+
+
 def _verdict(cell: dict, tasks: Sequence[str]) -> str:
     """Against the default point (or the point's ``against``): on how many tasks the point needs more /
     fewer replans at 2 s.e."""
@@ -200,7 +204,7 @@ def markdown(s: dict, tasks: Sequence[str]) -> str:
                          + f" | {norm} | {'–' if cell['default'] else _verdict(cell, tasks)} |")
         for label, ref in (sw["paper"] or {}).items():
             lines.append(f"| paper: {label} | {PAPER_TRIALS.get(name, MISSING)} | " + " | ".join(f"{ref[t]:.2f}" if t in ref else MISSING for t in tasks)
-                         + f" | {ref.get('normalised', MISSING)} | |")
+                         + f" | {_number(ref.get('normalised'))} | |")
         for label, cell in sw["points"].items():
             if cell.get("detail"):
                 lines += ["", f"{label}: {cell['status']}: {cell['detail']}"]

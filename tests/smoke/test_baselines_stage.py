@@ -67,9 +67,13 @@ def test_baselines_then_evaluate_and_report(tiny_data, smoke_params, tmp_path):
     assert any(a.path == "gifs" for a in client.list_artifacts(child.info.run_id))
 
     _run(["stages/report.py", "--params", str(params), "--eval", str(tmp_path / "eval"),
-          "--calibration", "reports/calibration/summary.json", "--out", str(tmp_path / "tables")], tmp_path)
+          "--calibration", "reports/calibration/summary.json", "--conditioning", str(tmp_path / "none.json"),
+          "--sweeps", str(tmp_path / "no_sweeps"), "--data-scale", str(tmp_path / "no_data_scale"),
+          "--figures", str(tmp_path / "figures"), "--out", str(tmp_path / "tables")], tmp_path)
     table = (tmp_path / "tables" / "main.md").read_text()
     assert "| cql |" in table and "| paper: CQL | 400 | 9.96 ± 0.20 |" in table and "| paper: BC |" in table
+    abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())  # nothing of the repo's reports read
+    assert abl["data_scale"]["points"]["ours 28%"]["status"] == "not run" and (tmp_path / "figures" / "ablations.png").exists()
 
     # bad input: the embeddings of another encoder were never made
     bad = smoke_params(tmp_path / "bad.yaml", baselines={"tasks": TASKS, "encoder": "r3m"})

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = ["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet"]
@@ -214,18 +215,27 @@ def test_collect_then_encode(tmp_path):
     tagged = client.search_runs([sweep_exp], "tags.sweep = 'n_candidates'")
     assert {r.data.tags["point"] for r in tagged} == {"1", "2"} and all(r.info.status == "FINISHED" for r in tagged)
 
-    # the data-scale pipeline's subset and evaluation (experiments/data_scale/dvc.yaml; its encode, train and
-    # baselines are the root stages' scripts on the subset): the tiny model with the subset's retrieval database
+    # the data-scale pipeline (experiments/data_scale/dvc.yaml) on the tiny data: subset, encode, train (the
+    # root stages' scripts on the subset; its baselines likewise, tested above), then its evaluation
     ds = tmp_path / "data_scale"
+    # two tasks and PCA 2: the tiny subset has too few training videos per task for the smoke PCA's 4
+    ds_params = tmp_path / "params_data_scale.yaml"
+    cfg = yaml.safe_load((ROOT / "tests/params_smoke.yaml").read_text())
+    cfg["encode"].update(pca_dim=2, tasks=["push_bar", "open_box"])
+    cfg["train"]["tasks"] = ["push_bar", "open_box"]
+    ds_params.write_text(yaml.safe_dump(cfg))
     _run(["stages/subset.py", "--params", "tests/params_smoke.yaml", "--raw", str(raw), "--out", str(ds / "raw"),
           "--report", str(ds / "reports" / "subset.json")], tmp_path)
     info = json.loads((ds / "reports" / "subset.json").read_text())
     assert info["subset"]["open_box"] == info["full"]["open_box"]  # box and faucet keep every failure
     assert info["subset"]["push_bar"]["successes"] == info["full"]["push_bar"]["successes"]
-    assert info["subset"]["push_bar"]["failures"] == round(info["full"]["push_bar"]["failures"] / 6)
-    _run(["stages/encode.py", "--params", "tests/params_smoke.yaml", "--raw", str(ds / "raw"), "--out",
+    assert info["failure_fraction"]["push_bar"] == 1 / 6
+    assert info["subset"]["push_bar"]["failures"] == round(info["full"]["push_bar"]["failures"] * (1000 / 6000))
+    _run(["stages/encode.py", "--params", str(ds_params), "--raw", str(ds / "raw"), "--out",
           str(ds / "embeddings"), "--report", str(ds / "reports" / "encode.json")], tmp_path)
-    _run(["stages/data_scale.py", "--params", "tests/params_smoke.yaml", "--models", str(models), "--embeddings",
+    _run(["stages/train.py", "--params", str(ds_params), "--raw", str(ds / "raw"), "--embeddings",
+          str(ds / "embeddings"), "--out", str(ds / "models"), "--metrics", str(ds / "reports" / "train.json")], tmp_path)
+    _run(["stages/data_scale.py", "--params", str(ds_params), "--models", str(ds / "models"), "--embeddings",
           str(ds / "embeddings"), "--raw", str(ds / "raw"), "--state", str(ds / "state"),
           "--out", str(ds / "reports" / "eval")], tmp_path)
     assert json.loads((ds / "reports" / "eval" / "ours" / "push_bar.json").read_text())["n_trials"] == 2
