@@ -221,7 +221,10 @@ def test_report_stage_writes_every_output(eval_dir, tmp_path):
     calibration.write_text(json.dumps(CALIBRATION))
     out = tmp_path / "tables"
     subprocess.run([sys.executable, "stages/report.py", "--params", str(params), "--eval", str(eval_dir),
-                    "--calibration", str(calibration), "--out", str(out)], cwd=ROOT, check=True, timeout=120)
+                    "--calibration", str(calibration), "--conditioning", str(tmp_path / "none.json"),
+                    "--sweeps", str(tmp_path / "sweeps"), "--data-scale", str(tmp_path / "data_scale"),
+                    "--figures", str(tmp_path / "figures"), "--out", str(out)], cwd=ROOT, check=True, timeout=120)
+    assert (tmp_path / "figures" / "ablations.png").exists()  # under tmp: the repo's reports are not touched
     for name in ("main.md", "main.tex", "runtime.md", "success_within_k.png"):
         assert (out / name).stat().st_size > 0, name
     text = (out / "summary.json").read_text()
