@@ -1,4 +1,4 @@
-"""DVC stage `data_scale_subset` (experiments/data_scale/dvc.yaml): the data-scale ablation's collection.
+"""DVC stage `subset` of experiments/data_scale/dvc.yaml: the data-scale ablation's collection.
 
 Usage: python stages/subset.py --params params.yaml --raw data/raw --out data/data_scale/raw \
            --report reports/data_scale/subset.json
@@ -17,6 +17,8 @@ import json
 import logging
 from pathlib import Path
 
+import pyarrow.parquet as pq
+
 from ise.data.index import read_index
 from ise.data.subset import counts, failure_fractions, subset_table
 from ise.params import load_section
@@ -32,18 +34,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--report", default="reports/data_scale/subset.json")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    import pyarrow.parquet as pq
-
     p = load_section(args.params, "data_scale")
     raw, out = Path(args.raw), Path(args.out)
     full = read_index(raw / "index.parquet")  # the clear error where the collection is missing
     fractions = failure_fractions(p.full, p.cut, sorted(set(full["task"])))
-    table = subset_table(pq.read_table(raw / "index.parquet"), fractions, p.seed, raw, out)
+    table = subset_table(pq.read_table(raw / "index.parquet"), fractions, p.seed, raw, out)  # its exact schema
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / ".index.parquet.tmp"
     pq.write_table(table, tmp)
     tmp.replace(out / "index.parquet")
-    before, after = counts(full), counts(read_index(out / "index.parquet"))
+    before, after = counts(full), counts(table.to_pandas())
     report = {"label": p.label, "full_preset": p.full, "cut_preset": p.cut, "seed": p.seed,
               "failure_fraction": fractions, "full": before, "subset": after,
               "episode_share": {t: round(after[t]["episodes"] / before[t]["episodes"], 4) for t in before},
