@@ -171,7 +171,9 @@ stages:
       - reports/baselines/metrics.json:
           cache: false
   evaluate:
-    cmd: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --state data/eval --out reports/eval
+    # --memo: plans and executions shared with the sweep points (ise/planning/memo.py): not an output,
+    # as a hit gives what the computation would (tested); keyed by the model, params, code and CPU
+    cmd: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --state data/eval --memo data/memo --out reports/eval
     deps:
       - ise/deps.py
       - ise/distances.py
@@ -209,7 +211,7 @@ stages:
     # the point equal to the evaluate section copies the evaluate stage's trials (data/eval)
     matrix:
       point: ${sweeps.axes.retrieval_rejection.values}
-    cmd: python stages/sweep.py --params params.yaml --axis retrieval_rejection --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/retrieval_rejection/${item.point} --out reports/sweeps/retrieval_rejection/${item.point}
+    cmd: python stages/sweep.py --params params.yaml --axis retrieval_rejection --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/retrieval_rejection/${item.point} --memo data/memo --out reports/sweeps/retrieval_rejection/${item.point}
     deps: &sweep_deps
       - stages/sweep.py
       - data/models
@@ -249,7 +251,7 @@ stages:
   sweep_distance:
     matrix:
       point: ${sweeps.axes.distance.values}
-    cmd: python stages/sweep.py --params params.yaml --axis distance --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/distance/${item.point} --out reports/sweeps/distance/${item.point}
+    cmd: python stages/sweep.py --params params.yaml --axis distance --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/distance/${item.point} --memo data/memo --out reports/sweeps/distance/${item.point}
     deps: *sweep_deps
     params:
       - evaluate
@@ -269,7 +271,7 @@ stages:
   sweep_n_candidates:
     matrix:
       point: ${sweeps.axes.n_candidates.values}
-    cmd: python stages/sweep.py --params params.yaml --axis n_candidates --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/n_candidates/${item.point} --out reports/sweeps/n_candidates/${item.point}
+    cmd: python stages/sweep.py --params params.yaml --axis n_candidates --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/n_candidates/${item.point} --memo data/memo --out reports/sweeps/n_candidates/${item.point}
     deps: *sweep_deps
     params:
       - evaluate
@@ -289,7 +291,7 @@ stages:
   sweep_attract:
     matrix:
       point: ${sweeps.axes.attract.values}
-    cmd: python stages/sweep.py --params params.yaml --axis attract --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/attract/${item.point} --out reports/sweeps/attract/${item.point}
+    cmd: python stages/sweep.py --params params.yaml --axis attract --point ${item.point} --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --eval-state data/eval --state data/sweeps/attract/${item.point} --memo data/memo --out reports/sweeps/attract/${item.point}
     deps: *sweep_deps
     params:
       - evaluate

@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--baselines", default="data/baselines")
     parser.add_argument("--state", default="data/eval")
     parser.add_argument("--out", default="reports/eval")
+    parser.add_argument("--memo", default=None, help="plan and execution memo shared with the sweep points (ise.planning.memo)")
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     weights = load_section(args.params, "encode").weights
     log.info("params: %s", p.model_dump())
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights,
-             "baselines": args.baselines}
+             "baselines": args.baselines, "memo": args.memo}
     evaluate_variants(p, action, paths, Path(args.state), Path(args.out))
 
 

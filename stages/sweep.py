@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ise.encoders import make_encoder
 from ise.encoders.base import WeightsNotFoundError
-from ise.eval.cache import policy_setting, setting_hash, state_dir, video_setting
+from ise.eval.cache import policy_setting, setting_hash, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS, EvaluateParams, ParamsError, load_section
 from ise.tracking import stop_on_sigterm
@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--baselines", default="data/baselines")
     parser.add_argument("--eval-state", default="data/eval", help="the evaluate stage's finished trials (read only)")
     parser.add_argument("--state", required=True)
+    parser.add_argument("--memo", default=None, help="plan and execution memo shared with the other points (ise.planning.memo)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -145,7 +146,7 @@ def main(argv: list[str] | None = None) -> None:
         (state / "status.json").write_text(json.dumps({"status": "weights not present"}) + "\n")
         return
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw, "weights": weights,
-             "baselines": args.baselines}
+             "baselines": args.baselines, "memo": args.memo}
     if name in BASELINE_ALGOS:
         setting = policy_setting(q, [name], Path(args.baselines))
     else:
@@ -155,6 +156,8 @@ def main(argv: list[str] | None = None) -> None:
     log.info("sweep %s = %s (%s%s): %d trials reused from %s", args.axis, value, name,
              ", the default point" if default else "", reused, args.eval_state)
     tags = {"sweep": args.axis, "point": str(value), "sweep_key": axis.key, "default_point": str(default).lower()}
+    if name not in BASELINE_ALGOS:
+        paths = with_memo(paths, setting)
     results = evaluate_all(q, action, paths, state, out, tags)[name]
     summary.update(status="ok", setting=setting_hash(setting), reused_trials=reused,
                    stage_seconds=round(time.perf_counter() - t0, 1),

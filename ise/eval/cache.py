@@ -60,6 +60,32 @@ def video_setting(p, action, models: Path, weights: str | None = None) -> dict:
     return setting
 
 
+MEMO_KEYS = ("upsample", "sampling_steps", "solver", "timestep_spacing", "guidance_scale", "guidance_steps",
+             "action", "model_sha1", "upsampler_sha1", "action_calibration_sha1", "code_sha1")
+"""The parts of a video setting that plans and executions depend on beyond their memo key
+(:mod:`ise.planning.memo`: the key holds the scene, the states, n and the seed)."""
+
+
+def memo_namespace(setting: dict) -> str:
+    """The memo namespace of a video setting (:func:`video_setting`): its :data:`MEMO_KEYS` and what the
+    numbers depend on here (torch, MuJoCo, the CPU's instruction set and AMX, which turns on bf16 plans:
+    plans computed on another CPU differ in their last bits)."""
+    import mujoco
+    import torch
+
+    from ise.models.precision import has_amx
+
+    ns = {k: setting.get(k) for k in MEMO_KEYS}
+    ns["platform"] = {"torch": torch.__version__, "mujoco": mujoco.__version__,
+                      "cpu": torch.backends.cpu.get_cpu_capability(), "amx": has_amx()}
+    return setting_hash(ns)
+
+
+def with_memo(paths: dict, setting: dict) -> dict:
+    """``paths`` with the memo namespace of ``setting`` where ``paths["memo"]`` names a memo root."""
+    return {**paths, "memo_namespace": memo_namespace(setting)} if paths.get("memo") else paths
+
+
 def policy_setting(p, policies: list[str], baselines: Path) -> dict:
     """What changes the bc / cql results: M, the trial seeds, the trained policies (a retrained one
     starts afresh) and the code a policy trial executes; the video model, the action module and the

@@ -38,6 +38,7 @@ from ise.envs import make_env
 from ise.envs.calibration import eval_hidden
 from ise.eval.metrics import replans_summary, time_to_success
 from ise.eval.paper import EXECUTE_SECONDS  # the cost of a failed execution in the time to first success
+from ise.planning.memo import Memo
 from ise.planning.planner import load_planner
 from ise.planning.rejection import make_kernel
 from ise.planning.replanner import TaskContext, run_trials, variant
@@ -97,8 +98,9 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
         to_model(resize_video(frames[k][subsample_indices(len(frames[k]), 8)], planner.resolution)).numpy()
         for k in emb["canonical_key"].astype(str)])
     kernel = make_kernel(p.reject_kernel, retriever, p.reject_weights, p.mask_dilate)
+    memo = Memo(paths["memo"], paths["memo_namespace"]) if paths.get("memo") else None
     return TaskContext(task, env, planner, retriever, states, canonical_videos, action_params, kernel,
-                       calibration=load_calibration())
+                       calibration=load_calibration(), memo=memo)
 
 
 def run_job(job: Job) -> dict:
@@ -169,6 +171,8 @@ def summarise(trials: list[dict], max_attempts: int) -> dict:
     s["seconds_per_trial"] = float(np.mean([sum(a["seconds"]["total"] + a["seconds"]["execute"]
                                                  for a in t["attempts"]) for t in trials]))
     s["n_attempts"] = len(attempts)
+    # attempts whose plans / execution came from the memo (ise.planning.memo): their seconds are the computation's
+    s["memo_hits"] = {kind: sum(kind in a.get("memo", ()) for a in attempts) for kind in ("plan", "act")}
     s["seeds"] = [int(t["seed"]) for t in trials]
     tts = time_to_success([sum(a["seconds"]["total"] for a in t["attempts"]) for t in trials],
                           [sum(not a["success"] for a in t["attempts"]) for t in trials], EXECUTE_SECONDS)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ise.action import check_fitted_data
 from ise.data.index import read_index
-from ise.eval.cache import policy_setting, state_dir, video_setting
+from ise.eval.cache import policy_setting, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS
 
@@ -25,15 +25,17 @@ def evaluate_variants(p, action, paths: dict, state_root: Path, out: Path, tags:
     """Run ``p.variants`` × ``p.tasks`` (finished trials kept under ``state_root/<setting hash>/``) and write
     ``out/<variant>/<task>.json`` and ``out/summary.json`` (per variant and task: replans mean ± s.e.,
     success rate, T; the action calibration's check; the seconds). ``paths``: models, embeddings, raw,
-    weights (the encode stage's), baselines. Returns the summary."""
+    weights (the encode stage's), baselines, and optionally memo (the root of the plan and execution
+    memo shared with other runs, :mod:`ise.planning.memo`). Returns the summary."""
     policies = [v for v in p.variants if v in BASELINE_ALGOS]  # bc / cql: no video model, their own setting
     plans = [v for v in p.variants if v not in policies]
     t0 = time.perf_counter()
     check = calibration_check(Path(paths["raw"]))
     summaries = {}
     if plans:
-        state = state_dir(state_root, video_setting(p, action, Path(paths["models"]), paths["weights"]))
-        summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, paths, state, out, tags))
+        setting = video_setting(p, action, Path(paths["models"]), paths["weights"])
+        summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, with_memo(paths, setting),
+                                      state_dir(state_root, setting), out, tags))
     if policies:
         state = state_dir(state_root, policy_setting(p, policies, Path(paths["baselines"])))
         summaries.update(evaluate_all(p.model_copy(update={"variants": policies}), action, paths, state, out, tags))

@@ -69,7 +69,7 @@ class Planner:
 
     @torch.no_grad()
     def plan(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int) -> dict:
-        """n plans from the real first frame (H, W, 3) uint8.
+        """n plans from the real first frame (H, W, 3) uint8: :meth:`sample` then :meth:`upsample`.
 
         Args:
             states: (n, D) state vectors in the model's space, or None for the null embedding.
@@ -81,8 +81,13 @@ class Planner:
             upsampler: ``evaluate.upsample: false``; frame 0 replaced by
             the real frame); ``seconds`` {"sampler", "upsample"}.
         """
-        import cv2
+        low, sampler = self.sample(first, task, states, n, seed)
+        return self.upsample(low, first, sampler)
 
+    @torch.no_grad()
+    def sample(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int
+               ) -> tuple[torch.Tensor, float]:
+        """The plans at the diffusion resolution (``low`` of :meth:`plan`) and the sampler's seconds."""
         f0 = self.to_model_frame(first)[None].expand(n, -1, -1, -1).contiguous()
         task_t = torch.full((n,), task, dtype=torch.long)
         st = None if states is None else torch.as_tensor(states, dtype=torch.float32)
@@ -92,6 +97,13 @@ class Planner:
             fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed),
                                      net=self.net, **self.sampler)
         low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
+        return low, time.perf_counter() - t0
+
+    @torch.no_grad()
+    def upsample(self, low: torch.Tensor, first: np.ndarray, sampler_seconds: float) -> dict:
+        """:meth:`plan`'s output from its ``low`` plans (the sampler's seconds passed through)."""
+        import cv2
+
         t1 = time.perf_counter()
         size = first.shape[0]
         if self.upsampler is not None:
@@ -105,4 +117,5 @@ class Planner:
             frames = np.stack([[cv2.resize(f, (size, size), interpolation=cv2.INTER_CUBIC) for f in v]
                                for v in to_uint8(low)])
         frames[:, 0] = first
-        return {"low": low, "frames": frames, "seconds": {"sampler": t1 - t0, "upsample": time.perf_counter() - t1}}
+        return {"low": low, "frames": frames, "seconds": {"sampler": sampler_seconds,
+                                                          "upsample": time.perf_counter() - t1}}

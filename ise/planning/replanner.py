@@ -88,6 +88,7 @@ class TaskContext:
     action_params: object
     kernel: object  # rejection / attraction kernel over float videos
     calibration: dict | None = None  # the Action Module's constants (None: loaded at each decode)
+    memo: object = None  # ise.planning.memo.Memo shared with other runs of the same setting, or None
 
 
 def _seed(*parts: int) -> int:
@@ -186,13 +187,19 @@ def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, frames: str, v: Vari
     n, states, target_row = (1 if k == 0 else v.n), None, None
     if k > 0:
         states, target_row = _belief(ctx, scene, p, seed, k, t, n, np.random.default_rng(_seed(seed, k, 1)), sec, info)
-    out = ctx.planner.plan(scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0))
+    if ctx.memo is not None:
+        out = ctx.memo.plan(ctx.planner, scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0), info)
+    else:
+        out = ctx.planner.plan(scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0))
     sec.update(out["seconds"])
     t0 = time.perf_counter()
     cand = out["low"].numpy()
     pick = _select(ctx, scene, v, cand, t, target_row, states is not None, info) if k > 0 else 0
     sec["reject"] = time.perf_counter() - t0
-    step = act(ctx.env, scene, out["frames"][pick], ctx.action_params, frames, calibration=ctx.calibration)
+    def execute():
+        return act(ctx.env, scene, out["frames"][pick], ctx.action_params, frames, calibration=ctx.calibration)
+
+    step = execute() if ctx.memo is None else ctx.memo.act(execute, scene, out["frames"][pick], frames, info)
     sec.update(step.seconds)
     sec["total"] = sum(x for c, x in sec.items() if c != "execute")  # planning time per replan
     info.update({"guess": _py(step.guess), "success": bool(step.rollout.success), "n_candidates": n,

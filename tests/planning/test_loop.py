@@ -351,3 +351,48 @@ def test_planner_samples_with_the_sampler_it_is_given():
     Planner(m, None, bf16=False, sampler={"steps": 3, "guidance_scale": 1.0, "guidance_steps": 1}).plan(
         first, 0, st, 1, seed=0)
     assert calls == [2, 1, 1]  # only the noisiest step guided
+
+
+def _outcomes(res: dict) -> list[dict]:
+    """A trial's attempts without their seconds and memo marks: what a memo must not change."""
+    return [{k: v for k, v in a.items() if k not in ("seconds", "memo")} for a in res["attempts"]]
+
+
+@pytest.mark.sim
+def test_the_memo_gives_the_same_trials_and_shares_what_points_have_in_common(tmp_path):
+    """Plans and executions from the memo (ise.planning.memo) leave every attempt as computed; a second
+    point that differs only in selection (Attract after Reject) reads attempt 0 and the plans of attempt 1
+    from it instead of planning them again; another namespace shares nothing; a truncated entry is recomputed."""
+    from ise.params import EvaluateParams
+    from ise.planning.memo import Memo
+    from ise.planning.replanner import run_trial
+
+    ctx = _tiny_context("open_box")
+    p = EvaluateParams(max_attempts=4, match_layout=False)
+    try:
+        plain = {name: run_trial(ctx, variant(name), p, 200_000, "lift") for name in ("ours", "attract")}
+        assert len(plain["ours"]["attempts"]) > 1  # this seed's first attempt fails: attempt 1 exists
+        ctx.memo = Memo(tmp_path, "ns")
+        first = run_trial(ctx, variant("ours"), p, 200_000, "lift")
+        assert _outcomes(first) == _outcomes(plain["ours"]) and ctx.memo.hits == {"plan": 0, "act": 0}
+        assert not any("memo" in a for a in first["attempts"])
+        second = run_trial(ctx, variant("attract"), p, 200_000, "lift")
+        assert _outcomes(second) == _outcomes(plain["attract"])
+        assert second["attempts"][0]["memo"] == ["plan", "act"]  # attempt 0 is every point's
+        assert "plan" in second["attempts"][1]["memo"]  # the same retrieved states and noise: the same plans
+        assert ctx.memo.misses["plan"] == len(first["attempts"]) + len(second["attempts"]) - ctx.memo.hits["plan"]
+        for c in ("sampler", "action", "execute"):  # a hit keeps the seconds of its computation
+            assert second["attempts"][0]["seconds"][c] == first["attempts"][0]["seconds"][c]
+        again = run_trial(ctx, variant("ours"), p, 200_000, "lift")
+        assert all(a["memo"] == ["plan", "act"] for a in again["attempts"]) and _outcomes(again) == _outcomes(first)
+
+        ctx.memo = Memo(tmp_path, "another")
+        assert _outcomes(run_trial(ctx, variant("ours"), p, 200_000, "lift")) == _outcomes(first)
+        assert ctx.memo.hits == {"plan": 0, "act": 0}
+        entry = next((tmp_path / "ns" / "plan").rglob("*.pkl"))
+        entry.write_bytes(entry.read_bytes()[:100])
+        ctx.memo = Memo(tmp_path, "ns")
+        assert _outcomes(run_trial(ctx, variant("ours"), p, 200_000, "lift")) == _outcomes(first)
+        assert ctx.memo.misses["plan"] == 1 and ctx.memo.hits["plan"] == len(first["attempts"]) - 1
+    finally:
+        ctx.env.close()
