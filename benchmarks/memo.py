@@ -51,7 +51,7 @@ def _outcomes(state: Path, name: str, tasks: list[str]) -> dict:
         (path,) = state.glob(f"*/{name}/{task}.jsonl")
         for line in path.read_text().splitlines():
             t = json.loads(line)
-            out[(task, t["trial"])] = [{k: v for k, v in a.items() if k not in ("seconds", "memo")} for a in t["attempts"]]
+            out[(task, t["trial"])] = [{k: v for k, v in a.items() if k not in ("seconds", "memo", "memo_plans")} for a in t["attempts"]]
     return out
 
 
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> None:
             seconds = time.perf_counter() - t0
             r = results.setdefault(label, {})
             r[f"seconds_{arm}"] = round(seconds, 1)
-            r[f"memo_hits_{arm}"] = {k: sum(s[t]["memo_hits"][k] for t in tasks) for k in ("plan", "act")}
+            r[f"memo_hits_{arm}"] = {k: sum(s[t]["memo_hits"][k] for t in tasks) for k in ("plan", "act", "candidates")}
             r["n_attempts"] = sum(s[t]["n_attempts"] for t in tasks)
             r.setdefault("outcomes", {})[arm] = _outcomes(state.parent, name, tasks)
             log.info("%s, %s the memo: %.1f s, memo hits %s of %d attempts", label, arm, seconds,

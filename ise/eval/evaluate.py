@@ -171,8 +171,10 @@ def summarise(trials: list[dict], max_attempts: int) -> dict:
     s["seconds_per_trial"] = float(np.mean([sum(a["seconds"]["total"] + a["seconds"]["execute"]
                                                  for a in t["attempts"]) for t in trials]))
     s["n_attempts"] = len(attempts)
-    # attempts whose plans / execution came from the memo (ise.planning.memo): their seconds are the computation's
+    # attempts whose plans / execution came from the memo (ise.planning.memo), and the candidates that did:
+    # their seconds are the computation's
     s["memo_hits"] = {kind: sum(kind in a.get("memo", ()) for a in attempts) for kind in ("plan", "act")}
+    s["memo_hits"]["candidates"] = int(sum(a.get("memo_plans", 0) for a in attempts))
     s["seeds"] = [int(t["seed"]) for t in trials]
     tts = time_to_success([sum(a["seconds"]["total"] for a in t["attempts"]) for t in trials],
                           [sum(not a["success"] for a in t["attempts"]) for t in trials], EXECUTE_SECONDS)

@@ -90,10 +90,11 @@ class VideoDiffusion(nn.Module):
                device: str | torch.device = "cpu", null_fn: ModelFn | None = None,
                guidance_scale: float = 0.0, steps: int | None = None,
                pair_fn: Callable[[torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]] | None = None,
-               solver: str = "ddim", spacing: str = "leading", guidance_steps: int | None = None
-               ) -> torch.Tensor:
+               solver: str = "ddim", spacing: str = "leading", guidance_steps: int | None = None,
+               noise: torch.Tensor | None = None) -> torch.Tensor:
         """DDIM (η = 0) or DPM-Solver++ from pure noise in ``steps`` steps (None: ``sampling_steps``);
-        returns x_0 of ``shape`` (not clamped, as the reference).
+        returns x_0 of ``shape`` (not clamped, as the reference). ``noise``: the starting x_T of ``shape``
+        (None: drawn from ``generator``).
 
         Guidance needs v_null: from ``pair_fn(x, t) → (v_cond, v_null)`` (one network call on a doubled
         batch, cheaper on a CPU) when given, else from ``null_fn``. ``guidance_steps`` = k guides only
@@ -106,7 +107,7 @@ class VideoDiffusion(nn.Module):
         sched = make_scheduler(self.num_timesteps, solver, spacing)
         sched.set_timesteps(steps)
         step_kw = {"eta": 0.0} if solver == "ddim" else {}
-        x = torch.randn(shape, generator=generator, device=device)
+        x = torch.randn(shape, generator=generator, device=device) if noise is None else noise.to(device)
         guided = bool(guidance_scale) and (pair_fn is not None or null_fn is not None)
         for i, t in enumerate(sched.timesteps):
             tt = torch.full((shape[0],), int(t), device=device, dtype=torch.long)

@@ -138,12 +138,13 @@ class VideoDiffusionModule(L.LightningModule):
                generator: torch.Generator | None = None, guidance_scale: float | None = None,
                use_ema: bool = True, steps: int | None = None, solver: str = _train("sampling_solver"),
                spacing: str = _train("sampling_spacing"), guidance_steps: int | None = None,
-               net: torch.nn.Module | None = None) -> torch.Tensor:
+               net: torch.nn.Module | None = None, noise: torch.Tensor | None = None) -> torch.Tensor:
         """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w).
 
         ``steps`` (None: the trained ``sampling_steps``), ``solver``, ``spacing`` and ``guidance_steps``
         choose the sampler (:meth:`VideoDiffusion.sample`). ``net``: the network to sample with instead
-        of the EMA (``use_ema``) or the trained one, e.g. the planner's bf16-weight copy of the EMA."""
+        of the EMA (``use_ema``) or the trained one, e.g. the planner's bf16-weight copy of the EMA.
+        ``noise``: the starting noise (b, 7, 3, h, w) (None: drawn from ``generator``)."""
         net = net if net is not None else (self.ema if use_ema else self.net)
         b = first.shape[0]
         modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
@@ -166,7 +167,7 @@ class VideoDiffusionModule(L.LightningModule):
 
         shape = (b, net.cfg.frames, net.cfg.channels, *first.shape[-2:])
         return self.diffusion.sample(cond, shape, generator, first.device, null, scale, steps=steps, pair_fn=pair,
-                                     solver=solver, spacing=spacing, guidance_steps=guidance_steps)
+                                     solver=solver, spacing=spacing, guidance_steps=guidance_steps, noise=noise)
 
 
 class UpsamplerModule(L.LightningModule):

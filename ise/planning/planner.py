@@ -73,7 +73,7 @@ class Planner:
 
         Args:
             states: (n, D) state vectors in the model's space, or None for the null embedding.
-            seed: the DDIM noise (the same seed gives the same plans).
+            seed: the sampler noise (the same seed gives the same plans).
 
         Returns:
             ``low`` float (n, 8, 3, r, r) in [−1, 1] (frame 0 = the real first frame); ``frames`` uint8
@@ -81,23 +81,44 @@ class Planner:
             upsampler: ``evaluate.upsample: false``; frame 0 replaced by
             the real frame); ``seconds`` {"sampler", "upsample"}.
         """
-        low, sampler = self.sample(first, task, states, n, seed)
-        return self.upsample(low, first, sampler)
+        got = self.sample(first, task, states, n, seed)
+        low = torch.stack([x for x, _ in got])
+        return self.upsample(low, first, sum(sec for _, sec in got))
+
+    def noise(self, seed: int, n: int) -> torch.Tensor:
+        """The starting noise of candidates 0 … n−1 under ``seed``: (n, 7, 3, r, r) from one generator.
+        Row i does not depend on n (torch draws a prefix of the same stream; tested), so candidate i
+        starts from the same noise in a request for any n ≥ i + 1."""
+        cfg = self.net.cfg
+        return torch.randn((n, cfg.frames, cfg.channels, self.resolution, self.resolution),
+                           generator=torch.Generator().manual_seed(seed))
 
     @torch.no_grad()
-    def sample(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int
-               ) -> tuple[torch.Tensor, float]:
-        """The plans at the diffusion resolution (``low`` of :meth:`plan`) and the sampler's seconds."""
-        f0 = self.to_model_frame(first)[None].expand(n, -1, -1, -1).contiguous()
-        task_t = torch.full((n,), task, dtype=torch.long)
-        st = None if states is None else torch.as_tensor(states, dtype=torch.float32)
-        mask = None if states is None else torch.ones(n, dtype=torch.bool)
-        t0 = time.perf_counter()
-        with autocast(self.bf16):
-            fut = self.module.sample(f0, task_t, st, mask, MODE_PLAN, generator=torch.Generator().manual_seed(seed),
-                                     net=self.net, **self.sampler)
-        low = torch.cat([f0[:, None], fut.float().clamp(-1, 1)], dim=1)
-        return low, time.perf_counter() - t0
+    def sample(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int,
+               which: list[int] | None = None) -> list[tuple[torch.Tensor, float]]:
+        """The plans at the diffusion resolution, each with its sampler seconds: (8, 3, r, r) in [−1, 1]
+        (frame 0 = the real first frame) for each candidate in ``which`` (None: 0 … n−1).
+
+        Candidate i starts from row i of :meth:`noise` and is denoised alone (a batch of one, its
+        classifier-free pair beside it), so it is a function of the frame, the task, ``states[i]``, the
+        seed and i only: the same plan whatever n it was asked with. (A batched call would make it depend
+        on the batch: oneDNN picks other kernels for batch 1 than for larger batches, which changes the
+        last bits, under bf16 visibly.) That is what lets runs that ask for different n share candidates
+        (:mod:`ise.planning.memo`); it costs ~5 % over one batched call on a 2-core CPU."""
+        f0 = self.to_model_frame(first)[None]
+        task_t = torch.full((1,), task, dtype=torch.long)
+        st = None if states is None else torch.as_tensor(np.asarray(states), dtype=torch.float32)
+        mask = None if states is None else torch.ones(1, dtype=torch.bool)
+        which = list(range(n)) if which is None else list(which)
+        noise = self.noise(seed, max(which) + 1) if which else None
+        out = []
+        for i in which:
+            t0 = time.perf_counter()
+            with autocast(self.bf16):
+                fut = self.module.sample(f0, task_t, None if st is None else st[i:i + 1], mask, MODE_PLAN,
+                                         net=self.net, noise=noise[i:i + 1], **self.sampler)
+            out.append((torch.cat([f0, fut[0].float().clamp(-1, 1)], dim=0), time.perf_counter() - t0))
+        return out
 
     @torch.no_grad()
     def upsample(self, low: torch.Tensor, first: np.ndarray, sampler_seconds: float) -> dict:

@@ -13,10 +13,12 @@ M − 1 and is flagged unsolved.
 computation (one plan with the null embedding from the noise of (seed, 0), nothing selected, no
 belief yet), so it is made once and shared; each variant then continues on its own. Executions render
 only the frames something reads (:mod:`ise.planning.step`): the 8 that retrieval, refinement and the
-GIFs subsample, and none for a variant whose belief reads no interaction video. The variants' plans
-are not batched into one network call: a sample's output depends on the batch it is computed in
-(oneDNN picks other kernels for batch 1 than for 2 or more; under bf16 the plans differ visibly),
-so batching would change results.
+GIFs subsample, and none for a variant whose belief reads no interaction video. Plans are not
+batched across variants or candidates: a sample's output depends on the batch it is computed in
+(oneDNN picks other kernels for batch 1 than for 2 or more; under bf16 the plans differ visibly), so
+each candidate is sampled alone (:meth:`ise.planning.planner.Planner.sample`) and only the executed one
+is super-resolved: candidate i is then the same plan in every variant and sweep point that reaches the
+same history, which the memo (:mod:`ise.planning.memo`) uses.
 """
 
 from __future__ import annotations
@@ -103,7 +105,7 @@ class _Attempt:
     info: dict
     candidates: np.ndarray  # (n, 8, 3, r, r) float plans at the diffusion resolution
     pick: int
-    plan: dict  # Planner.plan's output (frames at the scene's size, seconds)
+    frames: np.ndarray | None  # (n, 8, H, W, 3) uint8 every candidate super-resolved (recorded attempts only)
     step: object  # ise.planning.step.Step
 
 
@@ -120,7 +122,7 @@ class _Trial:
         """Book an executed attempt: its record, and on failure the buffers the next belief reads."""
         self.attempts.append(a.info)
         if record:
-            self.videos.append({"candidates": a.plan["frames"], "selected": a.pick, "execution": a.step.rollout.frames})
+            self.videos.append({"candidates": a.frames, "selected": a.pick, "execution": a.step.rollout.frames})
         if a.step.rollout.success:
             self.solved_at = attempt
             return
@@ -178,28 +180,41 @@ def _select(ctx: TaskContext, scene, v: Variant, cand: np.ndarray, t: _Trial, ta
     return 0
 
 
-def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, frames: str, v: Variant | None, k: int,
-             t: _Trial | None) -> _Attempt:
+def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, record: bool, reads_interactions: bool,
+             v: Variant | None, k: int, t: _Trial | None) -> _Attempt:
     """Attempt k of variant v (v None: attempt 0, the same for every variant): belief, plans, selection,
-    decoding and execution, with seconds by component."""
+    decoding and execution, with seconds by component. ``record``: keep every candidate super-resolved
+    (GIFs); ``reads_interactions``: some variant reads this attempt's video (see :func:`_frames`)."""
+    frames_to_render = _frames(record, reads_interactions)
     sec: dict = defaultdict(float)
     info: dict = {"attempt": k}
     n, states, target_row = (1 if k == 0 else v.n), None, None
     if k > 0:
         states, target_row = _belief(ctx, scene, p, seed, k, t, n, np.random.default_rng(_seed(seed, k, 1)), sec, info)
+    task = TASKS.index(ctx.task)
     if ctx.memo is not None:
-        out = ctx.memo.plan(ctx.planner, scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0), info)
+        low, sec["sampler"] = ctx.memo.sample(ctx.planner, scene.rgb, task, states, n, _seed(seed, k, 0), info)
     else:
-        out = ctx.planner.plan(scene.rgb, TASKS.index(ctx.task), states, n, _seed(seed, k, 0))
-    sec.update(out["seconds"])
+        made = ctx.planner.sample(scene.rgb, task, states, n, _seed(seed, k, 0))
+        low, sec["sampler"] = torch.stack([x for x, _ in made]), sum(s for _, s in made)
     t0 = time.perf_counter()
-    cand = out["low"].numpy()
+    cand = low.numpy()
     pick = _select(ctx, scene, v, cand, t, target_row, states is not None, info) if k > 0 else 0
     sec["reject"] = time.perf_counter() - t0
-    def execute():
-        return act(ctx.env, scene, out["frames"][pick], ctx.action_params, frames, calibration=ctx.calibration)
+    # only the executed candidate is super-resolved (alone, as it was sampled); a recorded attempt's GIF
+    # shows every candidate, super-resolved outside the timing
+    up = ctx.planner.upsample(low[pick:pick + 1], scene.rgb, sec["sampler"])
+    sec["upsample"] = up["seconds"]["upsample"]
+    plan = up["frames"][0]
+    frames = None
+    if record:
+        frames = np.concatenate([up["frames"] if i == pick else ctx.planner.upsample(low[i:i + 1], scene.rgb, 0.0)["frames"]
+                                 for i in range(n)])
 
-    step = execute() if ctx.memo is None else ctx.memo.act(execute, scene, out["frames"][pick], frames, info)
+    def execute():
+        return act(ctx.env, scene, plan, ctx.action_params, frames_to_render, calibration=ctx.calibration)
+
+    step = execute() if ctx.memo is None else ctx.memo.act(execute, scene, plan, frames_to_render, info)
     sec.update(step.seconds)
     sec["total"] = sum(x for c, x in sec.items() if c != "execute")  # planning time per replan
     info.update({"guess": _py(step.guess), "success": bool(step.rollout.success), "n_candidates": n,
@@ -208,7 +223,7 @@ def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, frames: str, v: Vari
         info["guess_correct"] = step.guess == oracle
     else:
         info["guess_error"] = float(step.guess) - float(oracle)
-    return _Attempt(info, cand, pick, out, step)
+    return _Attempt(info, cand, pick, frames, step)
 
 
 def _frames(record: bool, reads_interactions: bool) -> str:
@@ -240,8 +255,7 @@ def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidd
     if len(trials) != len(variants):
         raise ValueError(f"variants must be distinct, got {[v.name for v in variants]}")
     if p.max_attempts >= 1:
-        first = _attempt(ctx, scene, p, seed, oracle, _frames(record, any(v.reads_interactions for v in variants)),
-                         None, 0, None)
+        first = _attempt(ctx, scene, p, seed, oracle, record, any(v.reads_interactions for v in variants), None, 0, None)
         for t in trials.values():
             shared = dataclasses.replace(first, info={**copy.deepcopy(first.info), "shared_by": len(trials)})
             t.add(ctx, 0, shared, record)
@@ -249,7 +263,7 @@ def run_trials(ctx: TaskContext, variants: Sequence[Variant], p, seed: int, hidd
         for k in range(1, p.max_attempts):
             if t.solved_at is not None:
                 break
-            t.add(ctx, k, _attempt(ctx, scene, p, seed, oracle, _frames(record, t.v.reads_interactions), t.v, k, t),
+            t.add(ctx, k, _attempt(ctx, scene, p, seed, oracle, record, t.v.reads_interactions, t.v, k, t),
                   record)
     return {name: t.result(seed, hidden, p.max_attempts) for name, t in trials.items()}
 

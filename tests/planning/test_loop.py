@@ -128,9 +128,11 @@ class _RecordingPlanner:
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def plan(self, first, task, states, n, seed):
-        out = self.inner.plan(first, task, states, n, seed)
-        self.calls.append({"states": None if states is None else np.array(states), "low": out["low"].numpy()})
+    def sample(self, first, task, states, n, seed, which=None):
+        out = self.inner.sample(first, task, states, n, seed, which)
+        if which is None:  # a whole request (the memo asks for the candidates it lacks)
+            low = np.stack([x.numpy() for x, _ in out])
+            self.calls.append({"states": None if states is None else np.array(states), "low": low})
         return out
 
 
@@ -329,6 +331,35 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
         ctx.env.close()
 
 
+def test_a_candidate_is_the_same_plan_whatever_n_it_is_asked_with():
+    """Candidate i is sampled alone from row i of the seed's noise: the same bits in a request for any n
+    (what lets sweep points share candidates), candidate 0 is the plan one batched call of one sample
+    made before candidates were sampled alone, and ``which`` makes only the candidates asked for."""
+    import torch
+
+    from ise.models import MODE_PLAN
+    from ise.planning.planner import Planner
+
+    m = _tiny_module()
+    planner = Planner(m, None, bf16=False, sampler={"steps": 2, "solver": "dpmpp", "spacing": "trailing",
+                                                    "guidance_scale": 1.0})
+    first = (np.random.default_rng(0).random((16, 16, 3)) * 255).astype(np.uint8)
+    st = np.random.default_rng(1).normal(size=(3, 4)).astype(np.float32)
+    three = [x for x, _ in planner.sample(first, 0, st, 3, seed=5)]
+    two = [x for x, _ in planner.sample(first, 0, st[:2], 2, seed=5)]
+    assert all(torch.equal(a, b) for a, b in zip(two, three[:2]))
+    assert not torch.equal(three[0], three[1])  # each candidate its own noise
+    (only,) = planner.sample(first, 0, st, 3, seed=5, which=[2])
+    assert torch.equal(only[0], three[2])
+    f0 = planner.to_model_frame(first)[None]
+    batched = m.sample(f0, torch.zeros(1, dtype=torch.long), torch.as_tensor(st[:1]), torch.ones(1, dtype=torch.bool),
+                       MODE_PLAN, generator=torch.Generator().manual_seed(5), net=planner.net, **planner.sampler)
+    assert torch.equal(three[0][1:], batched[0].clamp(-1, 1)) and torch.equal(three[0][0], f0[0])
+    plan = planner.plan(first, 0, st, 3, seed=5)
+    assert plan["low"].shape == (3, 8, 3, 16, 16) and plan["frames"].shape == (3, 8, 16, 16, 3)
+    assert np.array_equal(plan["low"][2], three[2])
+
+
 def test_planner_samples_with_the_sampler_it_is_given():
     from ise.planning.planner import Planner
 
@@ -355,7 +386,7 @@ def test_planner_samples_with_the_sampler_it_is_given():
 
 def _outcomes(res: dict) -> list[dict]:
     """A trial's attempts without their seconds and memo marks: what a memo must not change."""
-    return [{k: v for k, v in a.items() if k not in ("seconds", "memo")} for a in res["attempts"]]
+    return [{k: v for k, v in a.items() if k not in ("seconds", "memo", "memo_plans")} for a in res["attempts"]]
 
 
 @pytest.mark.sim
@@ -374,13 +405,19 @@ def test_the_memo_gives_the_same_trials_and_shares_what_points_have_in_common(tm
         assert len(plain["ours"]["attempts"]) > 1  # this seed's first attempt fails: attempt 1 exists
         ctx.memo = Memo(tmp_path, "ns")
         first = run_trial(ctx, variant("ours"), p, 200_000, "lift")
+        n_first = sum(a["n_candidates"] for a in first["attempts"])
         assert _outcomes(first) == _outcomes(plain["ours"]) and ctx.memo.hits == {"plan": 0, "act": 0}
+        assert ctx.memo.misses["plan"] == n_first
         assert not any("memo" in a for a in first["attempts"])
+        ours_entries = sorted((tmp_path / "ns" / "plan").rglob("*.pkl"))  # one per candidate ours made
+        assert len(ours_entries) == n_first
         second = run_trial(ctx, variant("attract"), p, 200_000, "lift")
         assert _outcomes(second) == _outcomes(plain["attract"])
         assert second["attempts"][0]["memo"] == ["plan", "act"]  # attempt 0 is every point's
         assert "plan" in second["attempts"][1]["memo"]  # the same retrieved states and noise: the same plans
-        assert ctx.memo.misses["plan"] == len(first["attempts"]) + len(second["attempts"]) - ctx.memo.hits["plan"]
+        n_second = sum(a["n_candidates"] for a in second["attempts"])
+        assert ctx.memo.misses["plan"] + ctx.memo.hits["plan"] == n_first + n_second
+        assert ctx.memo.hits["plan"] == sum(a.get("memo_plans", 0) for a in second["attempts"])
         for c in ("sampler", "action", "execute"):  # a hit keeps the seconds of its computation
             assert second["attempts"][0]["seconds"][c] == first["attempts"][0]["seconds"][c]
         again = run_trial(ctx, variant("ours"), p, 200_000, "lift")
@@ -389,10 +426,22 @@ def test_the_memo_gives_the_same_trials_and_shares_what_points_have_in_common(tm
         ctx.memo = Memo(tmp_path, "another")
         assert _outcomes(run_trial(ctx, variant("ours"), p, 200_000, "lift")) == _outcomes(first)
         assert ctx.memo.hits == {"plan": 0, "act": 0}
-        entry = next((tmp_path / "ns" / "plan").rglob("*.pkl"))
+        entry = ours_entries[0]
         entry.write_bytes(entry.read_bytes()[:100])
         ctx.memo = Memo(tmp_path, "ns")
         assert _outcomes(run_trial(ctx, variant("ours"), p, 200_000, "lift")) == _outcomes(first)
-        assert ctx.memo.misses["plan"] == 1 and ctx.memo.hits["plan"] == len(first["attempts"]) - 1
+        assert ctx.memo.misses["plan"] == 1 and ctx.memo.hits["plan"] == n_first - 1
+
+        # n = 3 after n = 2: attempt 1 has the same history, so it finds n = 2's two candidates and makes
+        # one; the trial is the one computed without the memo
+        ctx.memo = None
+        three = p.model_copy(update={"n_candidates": 3})
+        plain3 = run_trial(ctx, variant("ours", 3), three, 200_000, "lift")
+        ctx.memo = Memo(tmp_path, "ns")
+        got3 = run_trial(ctx, variant("ours", 3), three, 200_000, "lift")
+        assert _outcomes(got3) == _outcomes(plain3)
+        assert got3["attempts"][1]["memo_plans"] == 2 and "plan" not in got3["attempts"][1].get("memo", [])
+        # one candidate (ours_no_rejection) is ours' candidate 0 for as long as ours picked candidate 0
+        assert run_trial(ctx, variant("ours_no_rejection"), p, 200_000, "lift")["attempts"][1]["memo_plans"] == 1
     finally:
         ctx.env.close()
