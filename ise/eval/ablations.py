@@ -261,11 +261,12 @@ def plot(s: dict, path: Path) -> None:
                 ax.text(x, 0.05, sw["points"][k]["status"], rotation=90, ha="center", va="bottom", fontsize=7)
         for x, k in enumerate(labels):
             ref = (sw["paper"] or {}).get(k)
-            if ref and "normalised" in ref:
-                ax.plot(x, ref["normalised"], "x", color="tab:red", markersize=8, label="paper")
+            if ref and "normalised" in ref:  # one legend entry for the panel's crosses
+                ax.plot(x, ref["normalised"], "x", color="tab:red", markersize=8,
+                        label="paper" if "paper" not in ax.get_legend_handles_labels()[1] else None)
         ax.axhline(1.0, color="black", linewidth=0.8, linestyle=":")
         ax.set_xticks(list(xs))
-        ax.set_xticklabels([k.replace("_", "\n") for k in labels], fontsize=8)
+        ax.set_xticklabels([k.replace("_", "\n").replace(" ", "\n") for k in labels], fontsize=8)
         ax.set_title(name.replace("_", " "), fontsize=10)
         ax.set_ylabel("replans ÷ default point")
         if any((sw["paper"] or {}).get(k) for k in labels):
