@@ -270,7 +270,7 @@ def plot(s: dict, path: Path) -> None:
         ax.set_title(name.replace("_", " "), fontsize=10)
         ax.set_ylabel("replans ÷ default point")
         if any((sw["paper"] or {}).get(k) for k in labels):
-            ax.legend(fontsize=7, loc="upper right")
+            ax.legend(fontsize=7, loc="lower right")  # under the bars' tops, clear of the paper's crosses
     fig.suptitle("Ablations: replans until success, normalised by the default point (mean over tasks)", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
