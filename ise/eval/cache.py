@@ -81,9 +81,41 @@ def memo_namespace(setting: dict) -> str:
     return setting_hash(ns)
 
 
+MEMO_KEEP = 3
+"""Memo namespaces kept under a memo root: the one in use and the most recently used others (a full
+default run fills ~0.7 GB; every edit on a trial's code starts a new namespace)."""
+
+
 def with_memo(paths: dict, setting: dict) -> dict:
-    """``paths`` with the memo namespace of ``setting`` where ``paths["memo"]`` names a memo root."""
-    return {**paths, "memo_namespace": memo_namespace(setting)} if paths.get("memo") else paths
+    """``paths`` with the memo namespace of ``setting`` where ``paths["memo"]`` names a memo root; marks
+    the namespace used and prunes the root to :data:`MEMO_KEEP` namespaces (:func:`prune_memo`)."""
+    if not paths.get("memo"):
+        return paths
+    ns = memo_namespace(setting)
+    root = Path(paths["memo"])
+    (root / ns).mkdir(parents=True, exist_ok=True)
+    (root / ns / ".used").touch()
+    prune_memo(root, ns)
+    return {**paths, "memo_namespace": ns}
+
+
+def prune_memo(root: Path, current: str, keep: int = MEMO_KEEP) -> list[str]:
+    """Delete the namespaces under ``root`` beyond the ``keep`` − 1 most recently used besides ``current``
+    (a cache: a deleted entry is recomputed when a run needs it again); the names deleted, logged."""
+    import shutil
+
+    def used(d: Path) -> float:
+        mark = d / ".used"
+        return (mark if mark.exists() else d).stat().st_mtime
+
+    others = sorted((d for d in root.iterdir() if d.is_dir() and d.name != current), key=used, reverse=True)
+    gone = []
+    for d in others[max(0, keep - 1):]:
+        size = sum(f.stat().st_size for f in d.rglob("*") if f.is_file())
+        shutil.rmtree(d, ignore_errors=True)
+        log.info("memo: removed the namespace %s (%.0f MB, last used by an older setting or code)", d, size / 1e6)
+        gone.append(d.name)
+    return gone
 
 
 def policy_setting(p, policies: list[str], baselines: Path) -> dict:

@@ -63,3 +63,23 @@ def test_the_video_setting_takes_the_dinov2_kernel_weights_and_only_its_kernels_
     assert "reject_weights" not in l2 and "mask_dilate" not in l2 and "encode_weights" not in l2  # none read
     masked = cache.video_setting(p.model_copy(update={"reject_kernel": "masked_l2"}), action, tmp_path)
     assert masked["mask_dilate"] == p.mask_dilate
+
+
+def test_the_memo_root_keeps_the_namespace_in_use_and_the_most_recently_used_others(tmp_path):
+    """with_memo marks its namespace used and prunes the root to MEMO_KEEP namespaces, oldest use first;
+    the namespace in use survives even when it is the oldest."""
+    import os
+
+    root = tmp_path / "memo"
+    for i, name in enumerate(["a", "b", "c", "d"]):  # used at t = 1, 2, 3, 4
+        (root / name / "plan").mkdir(parents=True)
+        (root / name / "plan" / "x.pkl").write_bytes(b"\0" * 10)
+        (root / name / ".used").touch()
+        os.utime(root / name / ".used", (1_000 + i, 1_000 + i))
+    assert cache.prune_memo(root, "a", keep=3) == ["b"]  # a is in use; c and d are the newest others
+    assert sorted(d.name for d in root.iterdir()) == ["a", "c", "d"]
+    assert (root / "a" / "plan" / "x.pkl").exists()
+    paths = cache.with_memo({"memo": str(root)}, {"model_sha1": "m"})
+    ns = paths["memo_namespace"]
+    assert (root / ns / ".used").exists() and sorted(d.name for d in root.iterdir()) == sorted([ns, "c", "d"])
+    assert cache.with_memo({"memo": None}, {}) == {"memo": None}  # no memo root: nothing touched
