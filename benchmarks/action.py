@@ -1,7 +1,7 @@
 """Measure the Action Module on ground-truth videos, and refit its calibration with `--fit`.
 
 Usage: python benchmarks/action.py --params params.yaml --raw data/raw --out reports/action/decoding.json \
-           [--fit] [--calibration ise/action/calibration.json] [--max-per-task N] [--tasks T ...]
+           [--fit [--fit-on native|degraded]] [--calibration ise/action/calibration.json] [--max-per-task N] [--tasks T ...]
 
 Per task, on dataset videos (at most `action_bench.max_per_task` successes and as many failures per split
 group, drawn at random: `train` and `heldout` = val + test), for the native 128² frames and for frames
@@ -50,8 +50,10 @@ def degrade(plan: np.ndarray, size: int) -> np.ndarray:
                                 interpolation=cv2.INTER_CUBIC) for f in plan])
 
 
-def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance, degrade_size: int = 32):
-    """Features → (fit) → decoded guesses, errors and end-to-end success for one task's rows."""
+def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit, tolerance, degrade_size: int = 32,
+                 fit_on: str = "native"):
+    """Features → (fit, on the ``fit_on`` resolution's features) → decoded guesses, errors and end-to-end
+    success for one task's rows."""
     frames = load_frames(rows, raw)
     # the real scene at the dataset's resolution: its depth and masks must match the videos' frames
     env = make_env(task, image_size=next(iter(frames.values())).shape[1])
@@ -75,7 +77,7 @@ def measure_task(task, rows, raw, params, calib_fit_rows, calibration_path, fit,
     calib = None
     if fit:
         sel = [i for i in range(len(rows)) if calib_fit_rows[i]]
-        calib = fit_calibration(task, [feats["native"][i] for i in sel], [guesses[i] for i in sel])
+        calib = fit_calibration(task, [feats[fit_on][i] for i in sel], [guesses[i] for i in sel])
     else:
         calib = load_calibration(calibration_path)[task]
     spec = get_spec(task)
@@ -131,6 +133,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--calibration", default=str(CALIBRATION_PATH))
     parser.add_argument("--calibration-summary", default="reports/calibration/summary.json")
     parser.add_argument("--fit", action="store_true", help="fit the calibration on the train videos first")
+    parser.add_argument("--fit-on", choices=RESOLUTIONS, default="native",
+                        help="fit on the native frames or on frames degraded to action_bench.degrade_size (the plans' detail)")
     parser.add_argument("--max-per-task", type=int, default=None, help="override action_bench.max_per_task")
     parser.add_argument("--tasks", nargs="+", default=None, choices=TASKS,
                         help="override action_bench.tasks; the other tasks keep their entries in --out and --calibration")
@@ -159,7 +163,9 @@ def main(argv: list[str] | None = None) -> None:
         t0 = time.perf_counter()
         r, calib = measure_task(task, sel, Path(args.raw), p, (sel["split"] == "train").to_numpy(),
                                 args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0,
-                                bench.degrade_size)
+                                bench.degrade_size, args.fit_on)
+        if args.fit:
+            r["fit_on"] = args.fit_on
         r["tolerance"] = tolerances.get(task, {}).get("tolerance")
         r["n_train_videos"], r["seconds_total"] = int((sel["split"] == "train").sum()), round(time.perf_counter() - t0, 1)
         report[task], calibration[task] = r, calib
@@ -173,7 +179,8 @@ def main(argv: list[str] | None = None) -> None:
         old = json.loads(path.read_text()) if path.exists() else {}
         # fitted_on_data: the videos each task was fitted on (ise.action.check_fitted_data compares a
         # collection with them)
-        path.write_text(json.dumps({"fitted_on": "train split, native 128² ground-truth videos",
+        what = "native 128²" if args.fit_on == "native" else f"{bench.degrade_size}²-degraded"
+        path.write_text(json.dumps({"fitted_on": f"train split, {what} ground-truth videos",
                                     "fitted_on_data": {**old.get("fitted_on_data", {}), **fitted_on},
                                     "params": p.model_dump(), "tasks": {**old.get("tasks", {}), **calibration}},
                                    indent=1, sort_keys=True) + "\n")
