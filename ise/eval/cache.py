@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import shutil
 from pathlib import Path
 
 from ise.baselines.train import MODEL_FILE
@@ -102,8 +103,6 @@ def with_memo(paths: dict, setting: dict) -> dict:
 def prune_memo(root: Path, current: str, keep: int = MEMO_KEEP) -> list[str]:
     """Delete the namespaces under ``root`` beyond the ``keep`` − 1 most recently used besides ``current``
     (a cache: a deleted entry is recomputed when a run needs it again); the names deleted, logged."""
-    import shutil
-
     def used(d: Path) -> float:
         mark = d / ".used"
         return (mark if mark.exists() else d).stat().st_mtime
