@@ -178,9 +178,10 @@ def main(argv: list[str] | None = None) -> None:
         path = Path(args.calibration)
         old = json.loads(path.read_text()) if path.exists() else {}
         # fitted_on_data: the videos each task was fitted on (ise.action.check_fitted_data compares a
-        # collection with them)
-        what = "native 128²" if args.fit_on == "native" else f"{bench.degrade_size}²-degraded"
-        path.write_text(json.dumps({"fitted_on": f"train split, {what} ground-truth videos",
+        # collection with them); fit_resolution: per task, since a refit of some tasks keeps the others'
+        what = "native" if args.fit_on == "native" else f"degraded to {bench.degrade_size}²"
+        path.write_text(json.dumps({"fitted_on": "train split ground-truth videos, at fit_resolution (absent: native 128²)",
+                                    "fit_resolution": {**old.get("fit_resolution", {}), **{t: what for t in calibration}},
                                     "fitted_on_data": {**old.get("fitted_on_data", {}), **fitted_on},
                                     "params": p.model_dump(), "tasks": {**old.get("tasks", {}), **calibration}},
                                    indent=1, sort_keys=True) + "\n")

@@ -52,6 +52,7 @@ def test_action_benchmark_measures_and_refits_one_task(tmp_path):
     assert {t: c for t, c in new["tasks"].items() if t != TASK} == {t: c for t, c in old["tasks"].items() if t != TASK}
     assert 0 < new["tasks"][TASK]["n_train"] <= r["n_train_videos"]  # fitted on the train videos
     assert new["params"]["n_points"] == params["action"]["n_points"]
+    assert new["fit_resolution"][TASK] == "native" and r["fit_on"] == "native"  # per task: the others keep theirs
 
     _run([*bench, "--out", str(tmp_path / "again.json")], tmp_path)  # the refitted constants, read back
     again = json.loads((tmp_path / "again.json").read_text())[TASK]
