@@ -74,6 +74,7 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
     info = json.loads(info_path.read_text()) if info_path.exists() else None
     points = []
     for v in variants:
+        stamps = {}  # the action calibration each point's plans were decoded with, per task
         for point_label, root in ((FULL, Path(full_eval)), (label, subset_root / "eval")):
             results = {}
             for t in tasks:
@@ -81,13 +82,20 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
                 if path.exists():
                     r = json.loads(path.read_text())
                     results[t] = {k: r[k] for k in ("replans_mean", "replans_sem", "success_rate", "n_trials", "replans")}
+                    stamps.setdefault(point_label, {})[t] = r.get("action_calibration_sha1")
             point = {"value": f"{v} {point_label}", "variant": v, "key": "data: every success, failures cut",
                      "default": v == "ours" and point_label == FULL, "results": results,
                      "status": "ok" if len(results) == len(tasks) else "not run"}
             if point_label != FULL:
                 point["against"] = f"{v} {FULL}"
+                stale = sorted(t for t in results if stamps[label][t] != stamps.get(FULL, {}).get(t))
                 if point["status"] != "ok":
                     point["detail"] = f"no results under {root}: run `make data-scale`"
+                elif stale:  # plans decoded by another calibration than the evaluate stage's: not a pair
+                    point.update(status="stale", results={},
+                                 detail=f"its plans on {', '.join(stale)} were decoded with another action "
+                                        f"calibration than the evaluate stage's (ise/action/calibration.json "
+                                        f"changed since): rerun `make data-scale`")
                 elif info is not None:
                     point["episode_share"] = info["episode_share_all"]
             points.append(point)

@@ -16,6 +16,7 @@ candidate framed in green). The aggregate goes to ``reports/eval/<variant>/<task
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import logging
 import multiprocessing as mp
@@ -27,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from ise.action import load_calibration
+from ise.action import CALIBRATION_PATH, load_calibration
 from ise.baselines.policy import build_policy_context, run_policy_trial
 from ise.constants import SECONDS_COMPONENTS
 from ise.data.datamodule import model_states, resize_video, to_model
@@ -322,12 +323,15 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path,
         end_killed([g.parent for g in groups.values()], uri)
         raise
     summaries: dict = {}
+    calibration_sha1 = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
     for task in p.tasks:
         for name in p.variants:
             g = groups[(name, task)]
             trials = [g.done[i] for i in range(p.trials_of(name))]
             s = summarise(trials, p.max_attempts)
             s.update(variant=name, task=task, n_candidates=variant(name, p.n_candidates).n)
+            if variant(name).select != "policy":  # what decoded its plans: results under another one do not pair
+                s["action_calibration_sha1"] = calibration_sha1
             path = out_dir / name / f"{task}.json"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(s, indent=1, sort_keys=True) + "\n")

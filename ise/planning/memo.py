@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import os
 import pickle
 import zlib
 from pathlib import Path
@@ -67,7 +68,7 @@ class Memo:
     def _put(self, kind: str, key: str, value) -> None:
         path = self._path(kind, key)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{id(value)}.tmp")
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{id(value)}.tmp")  # unique across processes
         tmp.write_bytes(zlib.compress(pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL), 1))
         tmp.replace(path)
 
@@ -93,7 +94,7 @@ class Memo:
             info["memo_plans"] = hits
             if not missing:
                 info.setdefault("memo", []).append("plan")
-        return torch.stack([got[i][0] for i in range(n)]), float(sum(got[i][1] for i in range(n)))
+        return planner.stack([got[i] for i in range(n)])
 
     def act(self, fn, scene, plan: np.ndarray, frames: str, info: dict):
         """``fn()`` (the execution of ``plan`` in ``scene`` rendering ``frames``), from the memo where it

@@ -81,9 +81,13 @@ class Planner:
             upsampler: ``evaluate.upsample: false``; frame 0 replaced by
             the real frame); ``seconds`` {"sampler", "upsample"}.
         """
-        got = self.sample(first, task, states, n, seed)
-        low = torch.stack([x for x, _ in got])
-        return self.upsample(low, first, sum(sec for _, sec in got))
+        low, seconds = self.stack(self.sample(first, task, states, n, seed))
+        return self.upsample(low, first, seconds)
+
+    @staticmethod
+    def stack(made: list[tuple[torch.Tensor, float]]) -> tuple[torch.Tensor, float]:
+        """:meth:`sample`'s candidates as one (n, 8, 3, r, r) tensor, and their summed sampler seconds."""
+        return torch.stack([x for x, _ in made]), float(sum(sec for _, sec in made))
 
     def noise(self, seed: int, n: int) -> torch.Tensor:
         """The starting noise of candidates 0 … n−1 under ``seed``: (n, 7, 3, r, r) from one generator.

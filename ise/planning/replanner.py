@@ -195,8 +195,7 @@ def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, record: bool, reads_
     if ctx.memo is not None:
         low, sec["sampler"] = ctx.memo.sample(ctx.planner, scene.rgb, task, states, n, _seed(seed, k, 0), info)
     else:
-        made = ctx.planner.sample(scene.rgb, task, states, n, _seed(seed, k, 0))
-        low, sec["sampler"] = torch.stack([x for x, _ in made]), sum(s for _, s in made)
+        low, sec["sampler"] = ctx.planner.stack(ctx.planner.sample(scene.rgb, task, states, n, _seed(seed, k, 0)))
     t0 = time.perf_counter()
     cand = low.numpy()
     pick = _select(ctx, scene, v, cand, t, target_row, states is not None, info) if k > 0 else 0

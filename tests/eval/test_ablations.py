@@ -101,11 +101,13 @@ def test_a_sweep_key_that_is_not_a_setting_is_refused():
         SweepsParams.model_validate({"axes": {"d": {"key": "evaluate.reject_kernel", "values": ["l1"]}}})
 
 
-def _eval_record(root: Path, variant: str, task: str, replans: list[int]) -> None:
+def _eval_record(root: Path, variant: str, task: str, replans: list[int], calibration: str | None = None) -> None:
     (root / variant).mkdir(parents=True, exist_ok=True)
     r = {"variant": variant, "task": task, "replans": replans, "replans_mean": float(np.mean(replans)),
          "replans_sem": float(np.std(replans, ddof=1) / np.sqrt(len(replans))), "success_rate": 1.0,
          "n_trials": len(replans)}
+    if calibration is not None:
+        r["action_calibration_sha1"] = calibration
     (root / variant / f"{task}.json").write_text(json.dumps(r))
 
 
@@ -130,3 +132,19 @@ def test_data_scale_pairs_each_subset_with_its_variant_on_the_whole_data(tmp_pat
     md = ablations.markdown({"data_scale": s}, TASKS)
     assert "here 65 % of the episodes" in md and "vs ours 100%: worse on 2, better on 0 of 2" in md
     assert "| paper: ours 28% |" in md and "not run" in md
+
+
+def test_a_data_scale_point_decoded_with_another_calibration_is_stale_not_paired(tmp_path):
+    full, scale = tmp_path / "eval", tmp_path / "data_scale"
+    for task in TASKS:
+        _eval_record(full, "ours", task, [1, 2, 1, 2], calibration="new")
+        _eval_record(full, "bc", task, [5, 6, 5, 6])  # no plans: no calibration stamp, still paired
+        _eval_record(scale / "eval", "ours", task, [3, 4, 3, 4], calibration="old" if task == TASKS[0] else "new")
+        _eval_record(scale / "eval", "bc", task, [6, 7, 6, 7])
+    points = {p["value"]: p for p in ablations.load_data_scale(full, scale, ["ours", "bc"], "28%", TASKS)}
+    assert points["ours 28%"]["status"] == "stale" and points["ours 28%"]["results"] == {}
+    assert TASKS[0] in points["ours 28%"]["detail"] and "make data-scale" in points["ours 28%"]["detail"]
+    assert points["bc 28%"]["status"] == "ok" and points["ours 100%"]["status"] == "ok"
+    s = ablations.summarise({"data_scale": list(points.values())}, TASKS)["data_scale"]
+    assert s["points"]["ours 28%"]["status"] == "stale" and s["points"]["ours 28%"]["normalised"] is None
+    assert "stale" in ablations.markdown({"data_scale": s}, TASKS)
