@@ -160,6 +160,8 @@ evaluate:
   reject_weights: null  # dinov2: a save_pretrained folder or HF hub id (null: the default hub id, from the HF cache)
   mask_dilate: 2        # masked_l2: px the object's first-frame mask is dilated by at the plan resolution
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
+  background: plain     # the scenes' table and floor: plain | pixel_noise | uniform_noise (per scene; visual only)
+  appearance: default   # the task object's look: default | randomized (one colour per scene, no texture; visual only)
   sampling_steps: 6     # sampler steps per plan; null: the model's (train.sampling_steps, 25). conditioning plans alike
   solver: dpmpp         # ddim (the paper's) | dpmpp (DPM-Solver++ 2M, needs timestep_spacing: trailing)
   guidance_scale: null  # classifier-free guidance over the embedding; null: the model's (train.guidance_scale)

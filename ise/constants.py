@@ -15,6 +15,16 @@ Task = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet"]
 TASKS: Final[tuple[str, ...]] = ("push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet")
 DISCRETE_TASKS: Final[tuple[str, ...]] = ("open_box", "turn_faucet")
 """Tasks whose hidden parameter θ is one of two modes (the others' θ is a real number)."""
+Background = Literal["plain", "pixel_noise", "uniform_noise"]
+BACKGROUNDS: Final[tuple[str, ...]] = ("plain", "pixel_noise", "uniform_noise")
+"""The scenes' table and floor textures (`ise.envs.base`): ``plain``, metaworld's wood (what the data is
+collected on); ``pixel_noise``, every texel drawn uniformly in [0, 255]³ per scene; ``uniform_noise``, each
+texture one colour drawn uniformly per scene (the paper's "pixel-level noise; uniform noise"). Visual only."""
+Appearance = Literal["default", "randomized"]
+APPEARANCES: Final[tuple[str, ...]] = ("default", "randomized")
+"""The task object's look (`ise.envs.base`): ``default``, metaworld's materials (every collected object);
+``randomized``, per scene its visible geoms lose their material and texture and take one colour drawn
+uniformly in HSV (saturation ≥ 0.5, value ≥ 0.35): an appearance no training object has. Visual only."""
 
 # --- evaluation metric keys (docs/design.md §5, §7) -------------------------------------------------
 

@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic.fields import FieldInfo
 
-from ise.constants import TASKS, Task
+from ise.constants import TASKS, Appearance, Background, Task
 
 __all__ = [
     "SECTIONS",
@@ -584,6 +584,15 @@ class EvaluateParams(SectionModel):
     (32²: 2 px ≈ 1.5 cm on the table), so that the object's region covers where it starts to move."""
     upsample: bool = True
     """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""
+    background: Background = "plain"
+    """The evaluation scenes' table and floor (`ise.constants.BACKGROUNDS`): `plain` (metaworld's wood, what
+    the data is collected on), `pixel_noise` (every texel random, per scene) or `uniform_noise` (one random
+    colour per texture, per scene). Visual only: layout, θ and dynamics are the plain scene's; the
+    planner, retrieval and rejection see the noise (issue 24's noisy backgrounds: sweep this key)."""
+    appearance: Appearance = "default"
+    """The evaluation scenes' task object (`ise.constants.APPEARANCES`): `default` (its metaworld materials, as
+    every collected object) or `randomized` (one colour per scene, no material or texture: an appearance no
+    training object has). Visual only (issue 23's unseen appearances: sweep this key)."""
     sampling_steps: int | None = Field(6, ge=1)
     """Sampler steps per plan; null: the model's `train.sampling_steps` (25, the paper's DDIM count).
     The `conditioning` stage plans with the same sampler."""

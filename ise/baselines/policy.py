@@ -61,8 +61,10 @@ class PolicyContext:
         return {"guess": guess, "policy_output": float(np.asarray(raw).reshape(-1)[0]), "clipped": bool(clipped)}
 
 
-def build_policy_context(algo: str, task: str, paths: dict, device: str = "cpu") -> PolicyContext:
-    """Load the trained policy of (algo, task) from ``paths["baselines"]`` with its encoder and PCA.
+def build_policy_context(algo: str, task: str, paths: dict, device: str = "cpu",
+                         background: str = "plain", appearance: str = "default") -> PolicyContext:
+    """Load the trained policy of (algo, task) from ``paths["baselines"]`` with its encoder and PCA, and
+    the task's env on ``background`` and in ``appearance`` (:data:`ise.constants.BACKGROUNDS`, ``APPEARANCES``).
 
     Raises:
         FileNotFoundError: the policy or the embeddings are missing (the message names the stage to run).
@@ -75,7 +77,7 @@ def build_policy_context(algo: str, task: str, paths: dict, device: str = "cpu")
         raise ValueError(f"{emb_path} changed since the {algo} policy of {task} was trained: run `dvc repro baselines`")
     encoder = make_encoder(spec.encoder, weights=None if spec.encoder == "pixels" else paths.get("weights"))
     retriever = Retriever(emb, encoder, np.asarray(emb["canonical_pca"]), n_frames=spec.n_frames)
-    return PolicyContext(algo, task, make_env(task), model, spec, encoder, retriever)
+    return PolicyContext(algo, task, make_env(task, background=background, appearance=appearance), model, spec, encoder, retriever)
 
 
 def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = False) -> dict:

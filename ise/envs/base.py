@@ -17,10 +17,16 @@ Only ``ise.envs`` touches MuJoCo and Meta-World. Quirks handled here, once:
   byte-identical for every θ, and θ acts from the first step on.
 - All sites are hidden in renders (metaworld's fingertip sites are red dots), and so are geom groups
   3–5, where invisible collision geoms live.
+- ``background`` (other than ``plain``) repaints the table's and the floor's textures per scene, from a
+  third stream of the seed (layout and θ keep theirs): visual only, so the dynamics and the layout are
+  those of the plain scene, and θ stays invisible. The textures live in ``model.tex_data``; a renderer
+  that already exists gets them re-uploaded (``mjr_uploadTexture``). ``appearance: randomized`` likewise
+  recolours the task object (its visible geoms' ``geom_rgba``, material dropped) from a fourth stream.
 """
 
 from __future__ import annotations
 
+import colorsys
 import logging
 import os
 from pathlib import Path
@@ -31,6 +37,7 @@ import numpy as np
 from gymnasium.spaces import Box
 from metaworld.sawyer_xyz_env import SawyerXYZEnv
 
+from ise.constants import APPEARANCES, BACKGROUNDS
 from ise.envs.render import FastRenderer, camera_matrix, look_at_xyaxes
 from ise.envs.spec import TaskSpec, get_spec
 
@@ -38,6 +45,8 @@ log = logging.getLogger(__name__)
 
 XML_DIR = Path(__file__).parent / "xml"
 CAMERA = "ise_cam"
+BACKGROUND_TEXTURES = ("T_table", "T_floor")
+"""The textures a ``background`` other than plain repaints (:data:`ise.constants.BACKGROUNDS`)."""
 
 
 def metaworld_assets() -> str:
@@ -76,9 +85,16 @@ class SysIdEnv(SawyerXYZEnv):
     SEGMENT: ClassVar[dict[str, tuple[str, ...]]] = {"wrist": ("right_l6", "right_hand")}
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
 
-    def __init__(self, image_size: int = 128, max_steps: int = 500):
+    def __init__(self, image_size: int = 128, max_steps: int = 500, background: str = "plain",
+                 appearance: str = "default"):
+        if background not in BACKGROUNDS:
+            raise ValueError(f"unknown background {background!r}: choose one of {list(BACKGROUNDS)}")
+        if appearance not in APPEARANCES:
+            raise ValueError(f"unknown appearance {appearance!r}: choose one of {list(APPEARANCES)}")
+        self.appearance = appearance
         self.task_spec: TaskSpec = get_spec(self.TASK)
         self.image_size = int(image_size)
+        self.background = background
         super().__init__(
             hand_low=self.HAND_LOW,
             hand_high=self.HAND_HIGH,
@@ -96,6 +112,12 @@ class SysIdEnv(SawyerXYZEnv):
         self._last_rand_vec = np.array(self.LAYOUT_LOW, dtype=float)
         self._target_pos = np.zeros(3)  # metaworld's goal slot; zeroed in obs (partially observable)
         self._renderer: FastRenderer | None = None  # created on first use: sweeps never render
+        self._textures = {name: self._texture_slice(name) for name in BACKGROUND_TEXTURES}
+        self._plain_textures = {name: self.model.tex_data[sl].copy() for name, sl in self._textures.items()}
+        obj = self.SEGMENT.get("object")
+        geoms = self.subtree_geoms(obj) if obj else np.zeros(0, dtype=np.int32)
+        self._object_geoms = geoms[self.model.geom_group[geoms] <= 2]  # the rendered ones (groups 0-2)
+        self._default_look = (self.model.geom_rgba[self._object_geoms].copy(), self.model.geom_matid[self._object_geoms].copy())
         self.hidden: Any = None
         self.seed_value: int | None = None
         self.success = False
@@ -166,7 +188,8 @@ class SysIdEnv(SawyerXYZEnv):
         unknown = set(options) - {"hidden"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}: the only option is 'hidden'")
-        layout_ss, hidden_ss = np.random.SeedSequence(seed).spawn(2)
+        # children 0 and 1 are the same whatever the count: the background's stream leaves layout and θ as they were
+        layout_ss, hidden_ss, background_ss, appearance_ss = np.random.SeedSequence(seed).spawn(4)
         layout_rng = np.random.default_rng(layout_ss)
         theta = options.get("hidden")
         theta = self.task_spec.sample_eval(np.random.default_rng(hidden_ss)) if theta is None else theta
@@ -184,6 +207,8 @@ class SysIdEnv(SawyerXYZEnv):
         self._settle()
         self._apply_hidden(theta)
         self.hidden = theta
+        self._paint_background(np.random.default_rng(background_ss))
+        self._paint_object(np.random.default_rng(appearance_ss))
         mujoco.mj_forward(self.model, self.data)
         obs = self._get_obs()
         self._prev_obs = obs[:18].copy()
@@ -212,6 +237,45 @@ class SysIdEnv(SawyerXYZEnv):
 
     def _get_quat_objects(self) -> np.ndarray:
         return np.asarray(self._visible_objects()["quat"], dtype=float).ravel()
+
+    # ----------------------------------------------------------------------------- background
+    def _texture_slice(self, name: str) -> slice:
+        i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXTURE, name)
+        if i < 0:
+            raise KeyError(f"texture {name!r} is not in the {self.TASK} model")
+        adr = int(self.model.tex_adr[i])
+        size = int(self.model.tex_width[i]) * int(self.model.tex_height[i]) * int(self.model.tex_nchannel[i])
+        return slice(adr, adr + size)
+
+    def _paint_background(self, rng: np.random.Generator) -> None:
+        """Write this scene's table and floor textures (see :data:`BACKGROUNDS`); plain restores metaworld's."""
+        if self.background == "plain" and not getattr(self, "_painted", False):
+            return  # nothing was ever repainted: leave the model untouched
+        for name, sl in self._textures.items():
+            i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXTURE, name)
+            nch = int(self.model.tex_nchannel[i])
+            n = (sl.stop - sl.start) // nch
+            if self.background == "plain":
+                texels = self._plain_textures[name]
+            elif self.background == "pixel_noise":
+                texels = rng.integers(0, 256, size=(n, nch), dtype=np.uint8).ravel()
+            else:
+                texels = np.tile(rng.integers(0, 256, size=nch, dtype=np.uint8), n)
+            self.model.tex_data[sl] = texels
+            if self._renderer is not None:
+                self._renderer.upload_texture(i)
+        self._painted = self.background != "plain"
+
+    def _paint_object(self, rng: np.random.Generator) -> None:
+        """``randomized``: the task object's visible geoms take one colour of this scene, without material."""
+        rgba, matid = self._default_look
+        if self.appearance == "default":
+            self.model.geom_rgba[self._object_geoms] = rgba
+            self.model.geom_matid[self._object_geoms] = matid
+            return
+        h, sat, val = rng.uniform(0.0, 1.0), rng.uniform(0.5, 1.0), rng.uniform(0.35, 1.0)
+        self.model.geom_rgba[self._object_geoms] = (*colorsys.hsv_to_rgb(h, sat, val), 1.0)
+        self.model.geom_matid[self._object_geoms] = -1
 
     # ----------------------------------------------------------------------------- hooks
     def _place_objects(self, layout: np.ndarray) -> None:

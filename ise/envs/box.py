@@ -43,8 +43,9 @@ class OpenBoxEnv(SysIdEnv):
     SUCCESS_RADIUS = 0.08
     OFFSETS = {"lift": np.array([0.0, 0.0, 0.3]), "slide": np.array([0.0, -0.20, 0.0])}
 
-    def __init__(self, image_size: int = 128, max_steps: int = 500):
-        super().__init__(image_size=image_size, max_steps=max_steps)
+    def __init__(self, image_size: int = 128, max_steps: int = 500, background: str = "plain",
+                 appearance: str = "default"):
+        super().__init__(image_size=image_size, max_steps=max_steps, background=background, appearance=appearance)
         self._jy, self._jz = self.joint_id("lid_y"), self.joint_id("lid_z")
         self.lid_start = np.zeros(3)
 

@@ -29,14 +29,17 @@ def _classes(task: str):
     return faucet.TurnFaucetEnv, faucet.TurnFaucetPolicy
 
 
-def make_env(task: str, image_size: int = 128, max_steps: int = 500):
-    """Build the env of ``task`` rendering ``image_size``² frames, with a ``max_steps`` horizon."""
+def make_env(task: str, image_size: int = 128, max_steps: int = 500, background: str = "plain",
+             appearance: str = "default"):
+    """Build the env of ``task`` rendering ``image_size``² frames, with a ``max_steps`` horizon, on the
+    ``background`` of :data:`ise.constants.BACKGROUNDS`, its object in the ``appearance`` of
+    :data:`ise.constants.APPEARANCES` (both drawn per scene, visual only: the dynamics are the default scene's)."""
     if not 16 <= int(image_size) <= 1024:
         raise ValueError(f"image_size must be in [16, 1024], got {image_size}")
     if int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps}")
     env_cls, _ = _classes(task)
-    return env_cls(image_size=image_size, max_steps=max_steps)
+    return env_cls(image_size=image_size, max_steps=max_steps, background=background, appearance=appearance)
 
 
 def make_policy(task: str, guess):

@@ -49,8 +49,9 @@ class TurnFaucetEnv(SysIdEnv):
     SUCCESS_RADIUS = 0.07
     HANDLE_Z = 0.125  # handle axis height above the base: faucet_link2 at 0.124, handle geoms at +0.001
 
-    def __init__(self, image_size: int = 128, max_steps: int = 500):
-        super().__init__(image_size=image_size, max_steps=max_steps)
+    def __init__(self, image_size: int = 128, max_steps: int = 500, background: str = "plain",
+                 appearance: str = "default"):
+        super().__init__(image_size=image_size, max_steps=max_steps, background=background, appearance=appearance)
         self._hinge = self.joint_id("knob_Joint_1")
         self.model.jnt_solimp[self._hinge] = LIMIT_SOLIMP
         self.model.jnt_solref[self._hinge] = LIMIT_SOLREF

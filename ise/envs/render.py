@@ -111,5 +111,12 @@ class FastRenderer:
         ids = np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1).astype(np.int32)
         return self._out(ids)
 
+    def upload_texture(self, texture_id: int) -> None:
+        """Send the model's (changed) texture ``texture_id`` to this renderer's GL context (made current
+        first: with several envs in one process, another env's context may be the current one)."""
+        if self._renderer._gl_context is not None:
+            self._renderer._gl_context.make_current()
+        mujoco.mjr_uploadTexture(self.model, self._renderer._mjr_context, texture_id)
+
     def close(self) -> None:
         self._renderer.close()

@@ -89,7 +89,7 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
     states = model_states(emb, planner.state_kind)
     encoder = make_encoder(encoder_name, weights=paths.get("weights"))
     retriever = Retriever(emb, encoder, states)
-    env = make_env(task)
+    env = make_env(task, background=p.background, appearance=p.appearance)
     if p.match_layout and p.layout_distance == "object":
         retriever.set_layout_masks(layout_mask_signatures(env, rows, emb["object_ids"]))
     canon = rows[rows["key"].isin(set(emb["canonical_key"].astype(str)))]
@@ -113,7 +113,8 @@ def run_job(job: Job) -> dict:
     if policies:
         for name in policies:
             if (name, job.task) not in w.setdefault("policy_ctx", {}):
-                w["policy_ctx"][(name, job.task)] = build_policy_context(name, job.task, w["paths"])
+                w["policy_ctx"][(name, job.task)] = build_policy_context(name, job.task, w["paths"], background=p.background,
+                                                                                appearance=p.appearance)
             trials[name] = run_policy_trial(w["policy_ctx"][(name, job.task)], p, job.seed,
                                             eval_hidden(job.task, job.seed), job.record)
     plans = [variant(name, p.n_candidates) for name in job.variants if name not in policies]
