@@ -82,6 +82,48 @@ stages:
     metrics:
       - reports/encode/retrieval.json:
           cache: false
+  appearance:
+    # retrieval under an unseen object appearance (issue 23): no video model, so it runs before train
+    cmd: python stages/appearance.py --params params.yaml --embeddings data/embeddings --state data/appearance --out reports/appearance
+    deps:
+      - stages/appearance.py
+      - data/embeddings
+      - ise/__init__.py
+      - ise/action
+      - ise/constants.py
+      - ise/data/__init__.py
+      - ise/data/embeddings.py
+      - ise/data/index.py
+      - ise/data/shards.py
+      - ise/distances.py
+      - ise/encoders
+      - ise/envs
+      - ise/eval/__init__.py
+      - ise/eval/appearance.py
+      - ise/eval/metrics.py
+      - ise/eval/paper.py
+      - ise/eval/report.py
+      - ise/eval/tables.py
+      - ise/params.py
+      - ise/planning/__init__.py
+      - ise/planning/retrieval.py
+      - ise/planning/step.py
+      - ise/stats.py
+      - ise/tracking.py
+    params:
+      - appearance
+      - encode.encoder
+      - encode.weights
+      - evaluate.tau
+    outs:
+      # persist: finished scenes survive an interruption (the stage resumes from them)
+      - data/appearance:
+          persist: true
+      - reports/appearance/appendix.md:
+          cache: false
+    metrics:
+      - reports/appearance/summary.json:
+          cache: false
   train:
     cmd: python stages/train.py --params params.yaml --raw data/raw --embeddings data/embeddings --out data/models --metrics reports/train/metrics.json
     deps:
@@ -308,9 +350,10 @@ stages:
       - reports/sweeps/attract/${item.point}:
           cache: false
   report:
-    cmd: python stages/report.py --params params.yaml --eval reports/eval --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json --sweeps reports/sweeps --figures reports/figures --out reports/tables
+    cmd: python stages/report.py --params params.yaml --eval reports/eval --calibration reports/calibration/summary.json --conditioning reports/conditioning/summary.json --sweeps reports/sweeps --appearance reports/appearance/summary.json --figures reports/figures --out reports/tables
     deps:
       - reports/sweeps
+      - reports/appearance/summary.json
       - reports/conditioning/summary.json
       - ise/distances.py
       - ise/stats.py

@@ -201,3 +201,10 @@ report:
     - [ours_no_retrieval, ours]
     - [ours_no_rejection, ours]
     - [ours_refine, ours]
+
+appearance:             # retrieval under an unseen object appearance (issue 23): Random / ISE-Seen / ISE-Unseen
+  n_trials: 200         # fresh scenes per task, each a seen and an unseen query (same seed, θ, guess)
+  seed_start: 400000    # scene seeds (disjoint from collection, calibration, evaluation and conditioning)
+  workers: 2
+  tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
+  mlflow_experiment: appearance

@@ -744,6 +744,27 @@ class DataScaleParams(SectionModel):
     """MLflow experiment of its evaluation runs (tagged `sweep` = data_scale, `point` = `label`)."""
 
 
+@section("appearance")
+class AppearanceParams(SectionModel):
+    """Retrieval under an unseen object appearance (issue 23; the paper's appendix table Random /
+    ISE-Seen / ISE-Unseen): per task, fresh scenes, each with a wrong guess executed in the default and
+    in a randomized object appearance (`ise.constants.APPEARANCES`; the same seed, θ and guess, so the
+    same motion), the failure video retrieved against the training videos as the method does
+    (`evaluate.tau`), and the retrieved θ's error. `ise/eval/appearance.py`; `reports/appearance/`."""
+
+    n_trials: int = Field(200, ge=2)
+    """Scenes per task (each gives one seen and one unseen query; the paper's table has ≥ 200)."""
+    seed_start: int = Field(400_000, ge=0)
+    """First scene seed (task i uses seed_start + 10 000 i + …; disjoint from collection, calibration,
+    evaluation and conditioning seeds)."""
+    workers: int = Field(2, ge=1)
+    """Worker processes."""
+    tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
+    """Tasks to measure."""
+    mlflow_experiment: str = Field("appearance", min_length=1)
+    """MLflow experiment of the measurement's run."""
+
+
 # --- loading ---------------------------------------------------------------------------------------
 
 

@@ -18,7 +18,8 @@ The sweep stages' points (`--sweeps`, params `sweeps.axes`) give `<out>/ablation
 run of experiment `sweeps.mlflow_experiment` (tagged `sweep` = `report`). The data-scale ablation's
 results (`--data-scale`, written by `make data-scale`: experiments/data_scale/dvc.yaml) add the sweep
 `data_scale` where they exist: read, not a declared dep, so that the default pipeline never runs that
-pipeline (`make data-scale` reruns this stage after it).
+pipeline (`make data-scale` reruns this stage after it). The appendix experiments (`--appearance`, the
+`appearance` stage's summary) give `<out>/appendix.md` and `<out>/appendix.json` (key `appearance`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sweeps", default="reports/sweeps", help="the sweep stages' outputs")
     parser.add_argument("--data-scale", default="reports/data_scale",
                         help="the data-scale pipeline's reports (its subset.json and eval/); absent: 'not run'")
+    parser.add_argument("--appearance", default="reports/appearance/summary.json",
+                        help="the appearance stage's summary (the appendix's table; skipped with a warning where absent)")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -96,10 +99,26 @@ def main(argv: list[str] | None = None) -> None:
         for label, cell in sw["points"].items():
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
-    _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure])
+    write_appendix(out, Path(args.appearance))
+    _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
+                                        out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
     log.info("all (normalised): %s", {v: r["all_normalised"] for v, r in summary["table1"].items()})
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
+
+
+def write_appendix(out: Path, appearance_summary: Path) -> None:
+    """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
+    md, data = ["# Appendix experiments", ""], {}
+    if appearance_summary.exists():
+        summary = json.loads(appearance_summary.read_text())
+        md.append(tables.appearance_markdown(summary))
+        data["appearance"] = tables.appearance_appendix(summary)
+    else:
+        log.warning("%s not found: no unseen-appearance table (run `dvc repro appearance`)", appearance_summary)
+        md.append(f"Unseen appearance: not run ({appearance_summary} absent: `dvc repro appearance`).\n")
+    (out / "appendix.md").write_text("\n".join(md))
+    (out / "appendix.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
 def calibration_note(check: dict[str, str]) -> str:

@@ -180,3 +180,10 @@ report:
   variants: [avdc, ours, ours_refine]
   reference: ours
   pairs: [[avdc, ours], [ours_refine, ours]]
+
+appearance:
+  n_trials: 3
+  seed_start: 400000
+  workers: 1
+  tasks: [push_bar, open_box]
+  mlflow_experiment: appearance-smoke

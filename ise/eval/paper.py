@@ -48,6 +48,14 @@ SCALING: Final[dict[float, dict[str, float]]] = {
 }
 """Ours with a fraction of the training data (28 % vs 100 %): task → mean replans."""
 
+APPEARANCE: Final[dict[str, dict[str, float]]] = {
+    "random": {"push_bar": 0.0954, "pick_bar": 0.0954, "slide_brick": 0.0528, "open_box": 0.4900, "turn_faucet": 0.4900},
+    "seen": {"push_bar": 0.0694, "pick_bar": 0.0793, "slide_brick": 0.0448, "open_box": 0.0200, "turn_faucet": 0.0200},
+    "unseen": {"push_bar": 0.0693, "pick_bar": 0.0729, "slide_brick": 0.0428, "open_box": 0.0700, "turn_faucet": 0.0200},
+}
+"""Appendix: raw retrieval error of the hidden parameter, Random / ISE-Seen / ISE-Unseen appearance
+(the paper lists them push / box / pick / faucet / brick; no s.e. given)."""
+
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {

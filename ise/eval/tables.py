@@ -301,3 +301,46 @@ def conditioning_table(summary: dict) -> str:
                    "" if c == "null" else ("–" if gaps[c] is None else f"{100 * gaps[c]:+.1f} %")]
             lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
+
+
+APPEARANCE_ROWS = ("random", "seen", "unseen")
+"""The unseen-appearance table's rows: a uniformly drawn training object, the default appearance, a randomized one."""
+
+
+def appearance_appendix(summary: dict) -> dict:
+    """``reports/tables/appendix.json``'s ``appearance`` (from the appearance stage's summary, ``ise/eval/appearance.py``): {row → {task → {"error", "sem", "n"}}}, the
+    paired differences and the paper's rows beside."""
+    tasks = list(summary["tasks"])
+    return {**{row: {t: summary["tasks"][t][row] for t in tasks} for row in APPEARANCE_ROWS},
+            "unseen_minus_seen": {t: summary["tasks"][t]["unseen_minus_seen"] for t in tasks},
+            "seen_minus_random": {t: summary["tasks"][t]["seen_minus_random"] for t in tasks},
+            "unseen_minus_random": {t: summary["tasks"][t]["unseen_minus_random"] for t in tasks},
+            "paper": {row: {t: paper.APPEARANCE[row][t] for t in tasks} for row in APPEARANCE_ROWS},
+            "tau": summary["tau"], "encoder": summary["encoder"]}
+
+
+def appearance_markdown(summary: dict) -> str:
+    """The appendix's unseen-appearance table: ours (mean ± s.e.) beside the paper's, per task."""
+    tasks = list(summary["tasks"])
+    name = {"random": "Random", "seen": "ISE-Seen", "unseen": "ISE-Unseen"}
+    n = {t: summary["tasks"][t]["seen"]["n"] for t in tasks}
+    lines = ["## Retrieval under an unseen object appearance", "",
+             f"Raw retrieval error of the hidden parameter (expected under the method's retrieval, τ = "
+             f"{summary['tau']:g}, encoder `{summary['encoder']}`; |Δθ| on the bars (COM, m) and slide brick "
+             f"(friction), mismatch rate on box and faucet), over fresh scenes with a wrong guess; seen and "
+             f"unseen share every scene (same seed, θ, guess and motion). n = "
+             + ", ".join(f"{t} {n[t]}" for t in tasks) + ". Paper's numbers in brackets (no s.e. given).", "",
+             "| | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for row in APPEARANCE_ROWS:
+        cells = [f"{summary['tasks'][t][row]['error']:.4f} ± {summary['tasks'][t][row]['sem']:.4f} "
+                 f"({paper.APPEARANCE[row][t]:.4f})" for t in tasks]
+        lines.append(f"| {name[row]} | " + " | ".join(cells) + " |")
+    for key, label in (("unseen_minus_seen", "Unseen − Seen (paired)"), ("seen_minus_random", "Seen − Random (paired)"),
+                       ("unseen_minus_random", "Unseen − Random (paired)")):
+        cells = []
+        for t in tasks:
+            d = summary["tasks"][t][key]
+            cells.append(f"{d['mean']:+.4f} ± {d['sem']:.4f}{' *' if d['separated'] else ''}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    return "\n".join(lines)
