@@ -156,7 +156,7 @@ evaluate:
   refine_lr: 1.0e-3
   refine_batch: 1       # noise/timestep draws per refinement step
   refine_shared: true   # ours_refine: one refined embedding conditions all n candidates (reference); false: one per candidate
-  reject_kernel: l2     # l2 on raw pixels | features (the encode stage's) | masked_l2 (the object's region) | dinov2 (needs weights)
+  reject_kernel: l2     # l2 on raw pixels | features (the encode stage's) | masked_l2 (the object's region) | masked_features (features of that region) | dinov2 (needs weights)
   reject_weights: null  # dinov2: a save_pretrained folder or HF hub id (null: the default hub id, from the HF cache)
   mask_dilate: 2        # masked_l2: px the object's first-frame mask is dilated by at the plan resolution
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)

@@ -512,7 +512,7 @@ def sampler_problem(solver: str, spacing: str, steps: int | None = None,
     return None
 
 
-REJECT_KERNELS = ("l2", "features", "masked_l2", "dinov2")
+REJECT_KERNELS = ("l2", "features", "masked_l2", "masked_features", "dinov2")
 """Rejection distances (`evaluate.reject_kernel`), built by :func:`ise.planning.rejection.make_kernel`."""
 
 VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS)
@@ -573,14 +573,15 @@ class EvaluateParams(SectionModel):
     `l2` on raw pixels (the paper's); `features`: the encode stage's features (its encoder and PCA, the
     space retrieval compares videos in; offline with `encode.encoder: pixels`); `masked_l2`: L2 on the
     pixels of the task object's region only (its first-frame mask from the renderer, dilated by
-    `mask_dilate` px at the plan resolution; the paper's "Seg + L2"); `dinov2`: DINOv2 cosine (needs
-    DINOv2 weights: `reject_weights`)."""
+    `mask_dilate` px at the plan resolution; the paper's "Seg + L2"); `masked_features`: the `features`
+    distance with every pixel outside that region set to grey (the paper's "Seg + DINO", offline);
+    `dinov2`: DINOv2 cosine (needs DINOv2 weights: `reject_weights`)."""
     reject_weights: str | None = None
     """`reject_kernel: dinov2`: its DINOv2 weights, a `save_pretrained` folder or an HF hub id looked up
     in the local Hugging Face cache (null: the encoder's default hub id). Apart from `encode.weights`,
     which are the retrieval encoder's (`encode.encoder`; none for the offline `pixels`)."""
     mask_dilate: int = Field(2, ge=0)
-    """`reject_kernel: masked_l2`: pixels the object's first-frame mask is dilated by at the plan resolution
+    """`reject_kernel: masked_l2` / `masked_features`: pixels the object's first-frame mask is dilated by at the plan resolution
     (32²: 2 px ≈ 1.5 cm on the table), so that the object's region covers where it starts to move."""
     upsample: bool = True
     """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""

@@ -42,7 +42,7 @@ def video_setting(p, action, models: Path, weights: str | None = None) -> dict:
     encode stage's (the retrieval encoder's, with `encode.encoder` other than `pixels`)."""
     setting = {k: v for k, v in p.model_dump().items() if k not in _NOT_A_SETTING}
     # read by one kernel only: the other kernels' hashes do not depend on them
-    if p.reject_kernel != "masked_l2":
+    if p.reject_kernel not in ("masked_l2", "masked_features"):
         setting.pop("mask_dilate")
     if p.reject_kernel != "dinov2":
         setting.pop("reject_weights")

@@ -3,7 +3,8 @@
 Rejection picks the candidate farthest from the failed plans: v* = argmax_i min_{F ∈ B_P} K(v_i, F),
 with K (``evaluate.reject_kernel``, :func:`make_kernel`) L2 on raw pixels by default (:func:`pixel_l2`),
 or the encode stage's feature distance (:class:`FeatureKernel`), L2 over the task object's region
-(:class:`MaskedL2`) or DINOv2 cosine (:class:`DinoKernel`). With an empty buffer every candidate ties
+(:class:`MaskedL2`), that feature distance over the object's region only (:class:`MaskedFeatures`) or
+DINOv2 cosine (:class:`DinoKernel`). With an empty buffer every candidate ties
 and the first is taken. `attract` picks the candidate closest to a target video (the best retrieved
 object's successful video).
 
@@ -95,6 +96,29 @@ class MaskedL2:
         return pixel_l2(c[..., m], v[..., m])
 
 
+class MaskedFeatures(MaskedL2):
+    """K = the encode stage's feature distance (:class:`FeatureKernel`) between videos whose pixels
+    outside the task object's region (:class:`MaskedL2`'s: the first-frame mask at the plan resolution,
+    dilated) are set to mid grey in every frame: the paper's "Seg + DINO" with the offline encoder.
+    The PCA basis is the dataset's (fitted on whole frames); both sides are masked alike."""
+
+    def __init__(self, retriever, dilate: int, mask: np.ndarray | None = None):
+        super().__init__(dilate, mask)
+        self.retriever = retriever
+
+    def for_scene(self, scene) -> "MaskedFeatures":
+        return MaskedFeatures(self.retriever, self.dilate, np.asarray(scene.mask, bool))
+
+    def _masked(self, x: np.ndarray) -> np.ndarray:
+        v = _uint8_videos(x).copy()  # (n, T, h, w, 3)
+        v[:, :, ~self.region(v.shape[2], v.shape[3])] = 127
+        return v
+
+    def __call__(self, candidates: np.ndarray, videos: np.ndarray) -> np.ndarray:
+        r = self.retriever
+        return distances(r.features(self._masked(candidates)), r.features(self._masked(videos)), r.distance)
+
+
 def make_kernel(name: str, retriever=None, weights: str | None = None, mask_dilate: int = 2):
     """The rejection kernel ``evaluate.reject_kernel`` names (see :data:`ise.params.REJECT_KERNELS`);
     ``weights``: DINOv2's (`evaluate.reject_weights`), ``retriever``: the task's, for `features`."""
@@ -106,13 +130,17 @@ def make_kernel(name: str, retriever=None, weights: str | None = None, mask_dila
         return FeatureKernel(retriever)
     if name == "masked_l2":
         return MaskedL2(mask_dilate)
+    if name == "masked_features":
+        if retriever is None:
+            raise ValueError("reject_kernel: masked_features compares the retriever's features: pass the task's Retriever")
+        return MaskedFeatures(retriever, mask_dilate)
     if name == "dinov2":
         try:
             return DinoKernel(make_encoder("dinov2", weights=weights))
         except WeightsNotFoundError as e:
             raise WeightsNotFoundError(f"{e}\nThe rejection kernel's weights are `evaluate.reject_weights` "
                                        "(encode.weights are the retrieval encoder's).") from e
-    raise ValueError(f"unknown reject_kernel {name!r}: l2, features, masked_l2 or dinov2")
+    raise ValueError(f"unknown reject_kernel {name!r}: l2, features, masked_l2, masked_features or dinov2")
 
 
 def _uint8_videos(x) -> np.ndarray:

@@ -284,6 +284,14 @@ def test_the_masked_and_feature_kernels_reject_within_the_trials_scene():
         assert d.shape == (1, 2) and np.isclose(d[0, 0], 0.0, atol=1e-5) and d[0, 1] > 0.01
         with pytest.raises(ValueError, match="Retriever"):
             make_kernel("features")
+
+        # masked_features: the feature distance of the object's region only
+        mf = make_kernel("masked_features", retriever=ctx.retriever, mask_dilate=1).for_scene(scene)
+        assert np.allclose(mf(a, b), mf(a, outside), atol=1e-6)  # what differs outside the region is grey on both
+        assert np.isclose(mf(a, inside)[0, 0], 0.0, atol=1e-5) and mf(a, b)[0, 0] > 0.01
+        assert not np.allclose(feat(a, b), feat(a, outside))
+        with pytest.raises(ValueError, match="Retriever"):
+            make_kernel("masked_features")
     finally:
         ctx.env.close()
 
