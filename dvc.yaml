@@ -91,6 +91,7 @@ stages:
       - ise/__init__.py
       - ise/action
       - ise/constants.py
+      - ise/deps.py
       - ise/data/__init__.py
       - ise/data/embeddings.py
       - ise/data/index.py

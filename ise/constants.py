@@ -20,6 +20,9 @@ BACKGROUNDS: Final[tuple[str, ...]] = ("plain", "pixel_noise", "uniform_noise")
 """The scenes' table and floor textures (`ise.envs.base`): ``plain``, metaworld's wood (what the data is
 collected on); ``pixel_noise``, every texel drawn uniformly in [0, 255]³ per scene; ``uniform_noise``, each
 texture one colour drawn uniformly per scene (the paper's "pixel-level noise; uniform noise"). Visual only."""
+APPEARANCE_ROWS: Final[tuple[str, ...]] = ("random", "seen", "unseen")
+"""The unseen-appearance table's rows (`ise/eval/appearance.py`): a uniformly drawn training object, the
+default appearance, a randomized one."""
 Appearance = Literal["default", "randomized"]
 APPEARANCES: Final[tuple[str, ...]] = ("default", "randomized")
 """The task object's look (`ise.envs.base`): ``default``, metaworld's materials (every collected object);

@@ -7,8 +7,9 @@ Per task, `appearance.n_trials` fresh scenes, each with a wrong guess executed i
 randomized object appearance and retrieved against the training videos (`ise/eval/appearance.py`).
 Writes `<out>/summary.json` (per task: Random / ISE-Seen / ISE-Unseen error with s.e., the paired
 differences) and `<out>/appendix.md`, and logs both to an MLflow run. Every finished scene is appended
-to `<state>/records.jsonl` as it ends, so an interrupted run resumes where it stopped (records of other
-settings are not reused: the file is keyed by the settings' hash).
+to `<state>/<key>/records.jsonl` as it ends, so an interrupted run resumes where it stopped; the key hashes
+the settings, the embeddings and the scene code (the import walk of `ise/eval/appearance.py`), so records
+of other settings or code are never reused.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import os
 import time
 from pathlib import Path
 
+from ise.deps import code_sha1
 from ise.eval.appearance import ROWS, measure, summarise
 from ise.eval.tables import appearance_appendix, appearance_markdown
 from ise.params import load_section
@@ -46,9 +48,10 @@ def main(argv: list[str] | None = None) -> None:
     missing = [str(f) for f in emb_files.values() if not f.exists()]
     if missing:
         raise SystemExit(f"missing embeddings {missing}: run `dvc repro encode` first")
-    # a record is reusable only under the same settings and database
+    # a record is reusable only under the same settings, database and scene code (every file a scene executes)
     setting = {"seed_start": p.seed_start, "encoder": enc.encoder, "weights": enc.weights, "tau": tau,
-               "emb_sha1": {t: hashlib.sha1(f.read_bytes()).hexdigest() for t, f in emb_files.items()}}
+               "emb_sha1": {t: hashlib.sha1(f.read_bytes()).hexdigest() for t, f in emb_files.items()},
+               "code_sha1": code_sha1(["ise/eval/appearance.py"])}
     key = hashlib.sha1(json.dumps(setting, sort_keys=True).encode()).hexdigest()[:12]
     state = Path(args.state) / key
     state.mkdir(parents=True, exist_ok=True)

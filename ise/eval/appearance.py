@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from ise.constants import APPEARANCE_ROWS as ROWS
 from ise.constants import TASKS
 from ise.data.embeddings import load_embeddings
 from ise.encoders import make_encoder
@@ -40,7 +41,6 @@ from ise.envs.calibration import eval_hidden
 from ise.envs.runner import rollout
 from ise.envs.spec import get_spec
 from ise.eval.metrics import paired_difference
-from ise.eval.tables import APPEARANCE_ROWS as ROWS
 from ise.planning.retrieval import Retriever
 from ise.planning.step import EXECUTION_FRAMES, READ_FRAMES
 from ise.stats import mean_sem

@@ -7,7 +7,7 @@ stage's summary) and computes nothing itself; captions say how the numbers were 
 from __future__ import annotations
 
 
-from ise.constants import CONDITIONS, REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE
+from ise.constants import APPEARANCE_ROWS, CONDITIONS, REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE
 from ise.eval import paper
 from ise.eval.report import MISSING, RUNTIME_COLUMNS
 
@@ -302,9 +302,6 @@ def conditioning_table(summary: dict) -> str:
             lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
-
-APPEARANCE_ROWS = ("random", "seen", "unseen")
-"""The unseen-appearance table's rows: a uniformly drawn training object, the default appearance, a randomized one."""
 
 
 def appearance_appendix(summary: dict) -> dict:

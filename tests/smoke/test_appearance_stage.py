@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from ise.eval.appearance import summarise
-from ise.eval.tables import APPEARANCE_ROWS, appearance_appendix, appearance_markdown
+from ise.constants import APPEARANCE_ROWS
+from ise.eval.tables import appearance_appendix, appearance_markdown
 
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = ["push_bar", "open_box"]
