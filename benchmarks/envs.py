@@ -1,6 +1,8 @@
 """Benchmark the suite: milliseconds per env step and per rendered 128² frame, per task.
 
-Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json
+Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json [--tasks turn_faucets]
+
+``--tasks`` measures some tasks only and keeps the other tasks' rows of ``--out`` (each row has its date).
 
 Step time is measured with the scripted correct-guess policy running (physics + policy), frame time
 as RGB renders of the same states (the design §3 fast recipe); depth and segmentation are reported too.
@@ -19,7 +21,9 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from ise.constants import TASKS  # noqa: E402
+import datetime  # noqa: E402
+
+from ise.constants import EXTRA_TASKS, TASKS  # noqa: E402
 from ise.envs import make_env, make_policy, oracle_guess  # noqa: E402
 from ise.envs.calibration import eval_hidden  # noqa: E402
 
@@ -49,7 +53,7 @@ def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
     med = lambda xs: round(statistics.median(xs), 3)  # noqa: E731
     return {"ms_per_step": med(step_ms), "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
             "ms_per_segmentation": med(seg_ms), "ms_per_frame_mujoco_defaults": round(default_ms, 3),
-            "image_size": size}
+            "image_size": size, "date": datetime.date.today().isoformat()}
 
 
 def _default_render_ms(env, size: int) -> float:
@@ -77,10 +81,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--size", type=int, default=128)
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS + EXTRA_TASKS), choices=list(TASKS + EXTRA_TASKS))
     args = parser.parse_args(argv)
-    result = {t: bench_task(t, args.size, args.steps, args.repeats) for t in TASKS}
+    old = json.loads(args.out.read_text()) if args.out.exists() else {}
+    result = {**old, **{t: bench_task(t, args.size, args.steps, args.repeats) for t in args.tasks}}
     result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version()}
-    for t in TASKS:
+    for t in args.tasks:
         print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_frame']:6.2f} ms/frame "
               f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f}; "
               f"MuJoCo defaults {result[t]['ms_per_frame_mujoco_defaults']:.1f} ms/frame)")

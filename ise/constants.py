@@ -13,6 +13,11 @@ from typing import Final, Literal
 
 Task = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet"]
 TASKS: Final[tuple[str, ...]] = ("push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet")
+AnyTask = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet", "turn_faucets"]
+"""A suite task or an extra one (what the calibrate stage takes)."""
+EXTRA_TASKS: Final[tuple[str, ...]] = ("turn_faucets",)
+"""Tasks beyond the suite's five (issue 23's harder ones): built by ``ise.envs.make_env`` like the five, not
+in any stage's default task list."""
 DISCRETE_TASKS: Final[tuple[str, ...]] = ("open_box", "turn_faucet")
 """Tasks whose hidden parameter θ is one of two modes (the others' θ is a real number)."""
 Background = Literal["plain", "pixel_noise", "uniform_noise"]

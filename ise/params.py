@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic.fields import FieldInfo
 
-from ise.constants import TASKS, Appearance, Background, Task
+from ise.constants import TASKS, AnyTask, Appearance, Background, Task
 
 __all__ = [
     "SECTIONS",
@@ -121,8 +121,8 @@ class CalibrateParams(SectionModel):
     seed_start: int = Field(100_000, ge=0)
     """First evaluation seed; seeds are `seed_start … seed_start + n_seeds − 1`, disjoint from the
     seeds used for data collection."""
-    tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
-    """Tasks to calibrate, a subset of the five suite tasks."""
+    tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
+    """Tasks to calibrate: the five suite tasks by default; also an extra task (`turn_faucets`)."""
     n_offsets: int = Field(11, ge=3)
     """Number of guess errors swept per continuous task, symmetric around 0 (0 is always added)."""
     max_error: dict[str, Annotated[float, Field(ge=0.0)]] = Field(

@@ -20,6 +20,10 @@ def _classes(task: str):
         from ise.envs import brick
 
         return brick.SlideBrickEnv, brick.SlideBrickPolicy
+    if task == "turn_faucets":
+        from ise.envs import faucets
+
+        return faucets.TurnFaucetsEnv, faucets.TurnFaucetsPolicy
     if task == "open_box":
         from ise.envs import box
 
@@ -29,17 +33,18 @@ def _classes(task: str):
     return faucet.TurnFaucetEnv, faucet.TurnFaucetPolicy
 
 
-def make_env(task: str, image_size: int = 128, max_steps: int = 500, background: str = "plain",
+def make_env(task: str, image_size: int = 128, max_steps: int | None = None, background: str = "plain",
              appearance: str = "default"):
     """Build the env of ``task`` rendering ``image_size``² frames, with a ``max_steps`` horizon, on the
     ``background`` of :data:`ise.constants.BACKGROUNDS`, its object in the ``appearance`` of
     :data:`ise.constants.APPEARANCES` (both drawn per scene, visual only: the dynamics are the default scene's)."""
     if not 16 <= int(image_size) <= 1024:
         raise ValueError(f"image_size must be in [16, 1024], got {image_size}")
-    if int(max_steps) < 1:
+    if max_steps is not None and int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps}")
     env_cls, _ = _classes(task)
-    return env_cls(image_size=image_size, max_steps=max_steps, background=background, appearance=appearance)
+    horizon = {} if max_steps is None else {"max_steps": int(max_steps)}  # None: the task's own (500; turn_faucets 1200)
+    return env_cls(image_size=image_size, background=background, appearance=appearance, **horizon)
 
 
 def make_policy(task: str, guess):

@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from ise.constants import TASKS
+from ise.constants import EXTRA_TASKS, TASKS
 
 Kind = Literal["continuous", "discrete"]
 
@@ -118,7 +118,10 @@ SPECS: dict[str, TaskSpec] = {
     "open_box": TaskSpec("open_box", "discrete", ("lift", "slide"), modes=("lift", "slide")),
     "turn_faucet": TaskSpec("turn_faucet", "discrete", ("open", "close"), modes=("open", "close")),
 }
-assert tuple(SPECS) == TASKS
+FAUCETS_MODES = tuple(a + b + c for a in "oc" for b in "oc" for c in "oc")
+"""turn_faucets: one letter per faucet, left to right, ``o`` open (CCW) or ``c`` close (CW)."""
+SPECS["turn_faucets"] = TaskSpec("turn_faucets", "discrete", FAUCETS_MODES, modes=FAUCETS_MODES)
+assert tuple(SPECS)[: len(TASKS)] == TASKS and tuple(SPECS)[len(TASKS):] == EXTRA_TASKS
 
 
 def get_spec(task: str) -> TaskSpec:
@@ -126,4 +129,4 @@ def get_spec(task: str) -> TaskSpec:
     try:
         return SPECS[task]
     except KeyError:
-        raise ValueError(f"unknown task {task!r}: choose one of {list(TASKS)}") from None
+        raise ValueError(f"unknown task {task!r}: choose one of {list(SPECS)}") from None
