@@ -92,6 +92,7 @@ stages:
       - ise/action
       - ise/constants.py
       - ise/deps.py
+      - ise/jsonl.py
       - ise/data/__init__.py
       - ise/data/embeddings.py
       - ise/data/index.py
@@ -219,6 +220,7 @@ stages:
     cmd: python stages/evaluate.py --params params.yaml --models data/models --embeddings data/embeddings --raw data/raw --baselines data/baselines --state data/eval --memo data/memo --out reports/eval
     deps:
       - ise/deps.py
+      - ise/jsonl.py
       - ise/distances.py
       - ise/stats.py
       - stages/evaluate.py
@@ -267,6 +269,7 @@ stages:
       - ise/constants.py
       - ise/data
       - ise/deps.py
+      - ise/jsonl.py
       - ise/distances.py
       - ise/encoders
       - ise/envs

@@ -25,6 +25,7 @@ from pathlib import Path
 from ise.deps import code_sha1
 from ise.eval.appearance import ROWS, measure, summarise
 from ise.eval.tables import appearance_appendix, appearance_markdown
+from ise.jsonl import read_jsonl
 from ise.params import load_section
 from ise.tracking import log_metrics_flat, start_run, stop_on_sigterm
 
@@ -56,14 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     state = Path(args.state) / key
     state.mkdir(parents=True, exist_ok=True)
     records_file = state / "records.jsonl"
-    done = {}
-    if records_file.exists():
-        for line in records_file.read_text().splitlines():
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:  # a line cut by an interruption
-                continue
-            done[(rec["task"], rec["i"])] = rec
+    done = {(rec["task"], rec["i"]): rec for rec in read_jsonl(records_file)}  # a cut last line: redone
     log.info("params: %s; tau %g, encoder %s; %d scenes kept in %s", p.model_dump(), tau, enc.encoder, len(done), state)
     t0 = time.perf_counter()
     with records_file.open("a") as f:

@@ -33,6 +33,7 @@ from ise.encoders import make_encoder
 from ise.encoders.base import WeightsNotFoundError
 from ise.eval.cache import policy_setting, setting_hash, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
+from ise.jsonl import read_jsonl
 from ise.params import BASELINE_ALGOS, EvaluateParams, ParamsError, load_section
 from ise.tracking import stop_on_sigterm
 
@@ -72,21 +73,11 @@ def reuse_trials(src: Path, dst: Path, variant: str, tasks: list[str], n_trials:
         if not s.exists():
             continue
         d = dst / variant / f"{task}.jsonl"
-        have = set()
-        if d.exists():
-            for line in d.read_text().splitlines():
-                try:
-                    have.add(json.loads(line)["trial"])
-                except json.JSONDecodeError:
-                    continue
+        have = {t["trial"] for t in read_jsonl(d)}
         new = []
-        for line in s.read_text().splitlines():
-            try:
-                t = json.loads(line)
-            except json.JSONDecodeError:  # a line cut by a kill
-                continue
+        for t in read_jsonl(s):  # a line cut by a kill is skipped
             if t["trial"] < n_trials and t["trial"] not in have:
-                new.append(line)
+                new.append(json.dumps(t, sort_keys=True))
                 have.add(t["trial"])
         if new:
             d.parent.mkdir(parents=True, exist_ok=True)

@@ -114,6 +114,7 @@ stages:
     cmd: python stages/data_scale.py --params params.yaml --models data/data_scale/models --embeddings data/data_scale/embeddings --raw data/data_scale/raw --baselines data/data_scale/baselines --state data/data_scale/eval --out reports/data_scale/eval
     deps:
       - ise/deps.py
+      - ise/jsonl.py
       - ise/distances.py
       - ise/stats.py
       - stages/data_scale.py

@@ -112,6 +112,7 @@ class SysIdEnv(SawyerXYZEnv):
         self._last_rand_vec = np.array(self.LAYOUT_LOW, dtype=float)
         self._target_pos = np.zeros(3)  # metaworld's goal slot; zeroed in obs (partially observable)
         self._renderer: FastRenderer | None = None  # created on first use: sweeps never render
+        self._painted = False  # whether the background textures were ever repainted
         self._textures = {name: self._texture_slice(name) for name in BACKGROUND_TEXTURES}
         self._plain_textures = {name: self.model.tex_data[sl].copy() for name, sl in self._textures.items()}
         obj = self.SEGMENT.get("object")
@@ -188,7 +189,8 @@ class SysIdEnv(SawyerXYZEnv):
         unknown = set(options) - {"hidden"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}: the only option is 'hidden'")
-        # children 0 and 1 are the same whatever the count: the background's stream leaves layout and θ as they were
+        # children 0 and 1 are the same whatever the count: the background's and appearance's streams
+        # (2 and 3) leave layout and θ as they were
         layout_ss, hidden_ss, background_ss, appearance_ss = np.random.SeedSequence(seed).spawn(4)
         layout_rng = np.random.default_rng(layout_ss)
         theta = options.get("hidden")
@@ -248,8 +250,8 @@ class SysIdEnv(SawyerXYZEnv):
         return slice(adr, adr + size)
 
     def _paint_background(self, rng: np.random.Generator) -> None:
-        """Write this scene's table and floor textures (see :data:`BACKGROUNDS`); plain restores metaworld's."""
-        if self.background == "plain" and not getattr(self, "_painted", False):
+        """Write this scene's table and floor textures (:data:`ise.constants.BACKGROUNDS`); plain restores metaworld's."""
+        if self.background == "plain" and not self._painted:
             return  # nothing was ever repainted: leave the model untouched
         for name, sl in self._textures.items():
             i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_TEXTURE, name)

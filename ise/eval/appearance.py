@@ -70,7 +70,7 @@ def wrong_guess(env, task: str, seed: int, theta):
         guesses = [oracle_guess(task, spec.train_grid[int(k)]) for k in rng.integers(len(spec.train_grid), size=MAX_DRAWS)]
     for guess in guesses:
         env.reset(seed=seed, options={"hidden": theta})
-        ro = rollout(env, guess, n_frames=EXECUTION_FRAMES, keep=READ_FRAMES)
+        ro = rollout(env, guess, n_frames=EXECUTION_FRAMES, keep=READ_FRAMES, keep_on_success=[])  # a success is not read
         if not ro.success:
             return guess, ro
     return None, None

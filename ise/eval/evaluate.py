@@ -44,6 +44,7 @@ from ise.planning.planner import load_planner
 from ise.planning.rejection import make_kernel
 from ise.planning.replanner import TaskContext, run_trials, variant
 from ise.planning.retrieval import Retriever, layout_mask_signatures
+from ise.jsonl import read_jsonl
 from ise.tracking import end_killed, ensure_experiment, flatten, runs_url, tracking_uri
 
 log = logging.getLogger(__name__)
@@ -223,14 +224,7 @@ class _Group:
         self.dir = state_dir / name
         self.dir.mkdir(parents=True, exist_ok=True)
         self.jsonl, self.name, self.task, self.client = self.dir / f"{task}.jsonl", name, task, client
-        self.done = {}
-        if self.jsonl.exists():
-            for line in self.jsonl.read_text().splitlines():
-                try:
-                    t = json.loads(line)
-                except json.JSONDecodeError:  # a line cut by a kill: that trial reruns
-                    continue
-                self.done[t["trial"]] = t
+        self.done = {t["trial"]: t for t in read_jsonl(self.jsonl)}  # a line cut by a kill: that trial reruns
         run_file = self.dir / f"{task}.mlflow_run_id"
         if run_file.exists():  # resumed: the parent already has its params (MLflow params are immutable)
             self.parent = run_file.read_text().strip()

@@ -303,10 +303,10 @@ def conditioning_table(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-
 def appearance_appendix(summary: dict) -> dict:
-    """``reports/tables/appendix.json``'s ``appearance`` (from the appearance stage's summary, ``ise/eval/appearance.py``): {row → {task → {"error", "sem", "n"}}}, the
-    paired differences and the paper's rows beside."""
+    """``reports/tables/appendix.json``'s ``appearance`` from the appearance stage's summary
+    (``ise/eval/appearance.py``): {row → {task → {"error", "sem", "n"}}}, the paired differences and the
+    paper's rows beside."""
     tasks = list(summary["tasks"])
     return {**{row: {t: summary["tasks"][t][row] for t in tasks} for row in APPEARANCE_ROWS},
             "unseen_minus_seen": {t: summary["tasks"][t]["unseen_minus_seen"] for t in tasks},
