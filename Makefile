@@ -24,11 +24,12 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro data-scale test bench ui clean
+.PHONY: help venv check-egl repro data-scale triple-faucet test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
 	@echo "make data-scale the data-scale ablation (experiments/data_scale/dvc.yaml), then the report"
+	@echo "make triple-faucet  three faucets in sequence, retrieval over dataset sizes (experiments/triple_faucet/dvc.yaml), then the report"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
 	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
@@ -73,6 +74,11 @@ repro: venv check-egl
 # it is rerun here.
 data-scale: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/data_scale/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
+
+# Three faucets in sequence (params triple_faucet, issue 23): its own pipeline as data-scale's, then the report.
+triple-faucet: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/triple_faucet/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.

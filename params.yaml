@@ -208,3 +208,12 @@ appearance:             # retrieval under an unseen object appearance (issue 23)
   workers: 2
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   mlflow_experiment: appearance
+
+triple_faucet:          # retrieval on three faucets in sequence (issue 23): its own pipeline (experiments/triple_faucet/dvc.yaml), run by `make triple-faucet`
+  layouts: 15           # collected layouts x the 8 modes = objects, each tried with all 8 guesses (7 failures, 1 success)
+  sizes: [2, 10, 40, 120]  # dataset sizes in objects, nested: n objects = (n, 7n) (successes, failures), the paper's four
+  n_queries: 640        # fresh query scenes, θ balanced over the modes, a wrong guess each (the paper's 640)
+  seed_start: 600000    # query seeds (disjoint from every other stage's)
+  order_seed: 0         # order of the modes within a layout: which objects the small sizes hold
+  workers: 2
+  mlflow_experiment: triple_faucet

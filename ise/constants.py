@@ -18,6 +18,8 @@ AnyTask = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_fauce
 EXTRA_TASKS: Final[tuple[str, ...]] = ("turn_faucets",)
 """Tasks beyond the suite's five (issue 23's harder ones): built by ``ise.envs.make_env`` like the five, not
 in any stage's default task list."""
+ALL_TASKS: Final[tuple[str, ...]] = TASKS + EXTRA_TASKS
+"""Every task ``make_env`` builds, in the order that numbers them (collection seeds ``index · 10 000 + layout``)."""
 DISCRETE_TASKS: Final[tuple[str, ...]] = ("open_box", "turn_faucet")
 """Tasks whose hidden parameter θ is one of two modes (the others' θ is a real number)."""
 Background = Literal["plain", "pixel_noise", "uniform_noise"]

@@ -766,6 +766,41 @@ class AppearanceParams(SectionModel):
     """MLflow experiment of the measurement's run."""
 
 
+
+@section("triple_faucet")
+class TripleFaucetParams(SectionModel):
+    """Retrieval on three faucets in sequence over dataset sizes (issue 23; the paper's appendix table,
+    exact-match rate at (successes, failures) = (2, 14) … (120, 840)): a collection of the extra task
+    `turn_faucets`, every object tried with all 8 guesses, nested dataset sizes, fresh query scenes
+    retrieved as the method does (`evaluate.tau`, the encode stage's encoder and PCA size). A separate
+    pipeline (`experiments/triple_faucet/dvc.yaml`, run by `make triple-faucet`), not part of the default
+    `dvc repro`; the report adds its table where its results exist. `ise/eval/triple_faucet.py`."""
+
+    layouts: int = Field(15, ge=1)
+    """Collected layouts; each holds the 8 modes as objects (15: the paper's largest size, 120 objects)."""
+    sizes: list[int] = Field(default_factory=lambda: [2, 10, 40, 120], min_length=1)
+    """Dataset sizes in objects (nested prefixes of the collection; n objects = (n, 7n) videos)."""
+    n_queries: int = Field(640, ge=2)
+    """Fresh query scenes (θ balanced over the 8 modes; the paper's 640)."""
+    seed_start: int = Field(600_000, ge=0)
+    """First query seed (disjoint from collection, calibration, evaluation, conditioning, appearance and
+    the brick-table sweep seeds)."""
+    order_seed: int = Field(0, ge=0)
+    """Seeds the order of the modes within each layout, i.e. which objects the small sizes hold."""
+    workers: int = Field(2, ge=1)
+    """Worker processes (collection and queries)."""
+    mlflow_experiment: str = Field("triple_faucet", min_length=1)
+    """MLflow experiment of the measurement's run."""
+
+    @model_validator(mode="after")
+    def _sizes_fit(self):
+        bad = [n for n in self.sizes if n < 1 or n > 8 * self.layouts]
+        if bad:
+            raise ValueError(f"sizes {bad} must lie in 1 .. {8 * self.layouts} (layouts × 8 modes objects)")
+        if sorted(set(self.sizes)) != list(self.sizes):
+            raise ValueError(f"sizes must be distinct and increasing, got {self.sizes}")
+        return self
+
 # --- loading ---------------------------------------------------------------------------------------
 
 

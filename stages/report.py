@@ -19,7 +19,9 @@ run of experiment `sweeps.mlflow_experiment` (tagged `sweep` = `report`). The da
 results (`--data-scale`, written by `make data-scale`: experiments/data_scale/dvc.yaml) add the sweep
 `data_scale` where they exist: read, not a declared dep, so that the default pipeline never runs that
 pipeline (`make data-scale` reruns this stage after it). The appendix experiments (`--appearance`, the
-`appearance` stage's summary) give `<out>/appendix.md` and `<out>/appendix.json` (key `appearance`).
+`appearance` stage's summary; `--triple-faucet`, the triple-faucet pipeline's, written by `make
+triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the data-scale results are)
+give `<out>/appendix.md` and `<out>/appendix.json` (keys `appearance`, `triple_faucet`).
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the data-scale pipeline's reports (its subset.json and eval/); absent: 'not run'")
     parser.add_argument("--appearance", default="reports/appearance/summary.json",
                         help="the appearance stage's summary (the appendix's table; skipped with a warning where absent)")
+    parser.add_argument("--triple-faucet", default="reports/triple_faucet/summary.json",
+                        help="the triple-faucet pipeline's summary (`make triple-faucet`; absent: 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -99,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
         for label, cell in sw["points"].items():
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
-    write_appendix(out, Path(args.appearance))
+    write_appendix(out, Path(args.appearance), Path(args.triple_faucet))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -107,7 +111,7 @@ def main(argv: list[str] | None = None) -> None:
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
 
 
-def write_appendix(out: Path, appearance_summary: Path) -> None:
+def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
     md, data = ["# Appendix experiments", ""], {}
     if appearance_summary.exists():
@@ -117,6 +121,13 @@ def write_appendix(out: Path, appearance_summary: Path) -> None:
     else:
         log.warning("%s not found: no unseen-appearance table (run `dvc repro appearance`)", appearance_summary)
         md.append(f"Unseen appearance: not run ({appearance_summary} absent: `dvc repro appearance`).\n")
+    if triple_faucet_summary.exists():  # read, not a declared dep: its pipeline is not the default one
+        summary = json.loads(triple_faucet_summary.read_text())
+        md.append(tables.triple_faucet_markdown(summary))
+        data["triple_faucet"] = tables.triple_faucet_appendix(summary)
+    else:
+        log.warning("%s not found: no triple-faucet table (run `make triple-faucet`)", triple_faucet_summary)
+        md.append(f"Three faucets in sequence: not run ({triple_faucet_summary} absent: `make triple-faucet`).\n")
     (out / "appendix.md").write_text("\n".join(md))
     (out / "appendix.json").write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
 

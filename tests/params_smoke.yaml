@@ -187,3 +187,12 @@ appearance:
   workers: 1
   tasks: [push_bar, open_box]
   mlflow_experiment: appearance-smoke
+
+triple_faucet:
+  layouts: 1
+  sizes: [2, 8]
+  n_queries: 3
+  seed_start: 600000
+  order_seed: 0
+  workers: 2
+  mlflow_experiment: triple_faucet-smoke

@@ -68,8 +68,9 @@ def _script(stage: str) -> str:
     return "stages/sweep.py" if stage.startswith("sweep_") else f"stages/{stage}.py"
 
 
-PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml")
-"""The default pipeline and the data-scale ablation's (its stages run from the repository root)."""
+PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml")
+"""The default pipeline, the data-scale ablation's and the triple faucet's (their stages run from the
+repository root)."""
 
 
 def _stages(file: str = "dvc.yaml") -> dict:
@@ -104,15 +105,15 @@ def test_every_stage_is_a_script_named_after_it_and_its_deps_exist():
                 f"stage {where}: dep {dep} is neither a file nor a stage's output")
 
 
-def test_no_default_stage_depends_on_the_data_scale_pipeline():
-    # DVC links stages across dvc.yaml files: a root stage depending on an output of the data-scale
-    # pipeline would make the default `dvc repro` run it
-    ds_outs = {next(iter(o)) if isinstance(o, dict) else o for st in _stages(PIPELINES[1]).values()
+def test_no_default_stage_depends_on_the_experiment_pipelines():
+    # DVC links stages across dvc.yaml files: a root stage depending on an output of the data-scale or
+    # triple-faucet pipeline would make the default `dvc repro` run it
+    ds_outs = {next(iter(o)) if isinstance(o, dict) else o for file in PIPELINES[1:] for st in _stages(file).values()
                for kind in ("outs", "metrics", "plots") for o in st.get(kind, [])}
     for name, stage in _stages().items():
         for dep in stage.get("deps", []):
             assert not any(dep == o or o.startswith(dep.rstrip("/") + "/") or dep.startswith(o + "/") for o in ds_outs), (
-                f"stage {name}: dep {dep} is (or holds) an output of {PIPELINES[1]}")
+                f"stage {name}: dep {dep} is (or holds) an output of {PIPELINES[1:]}")
 
 
 def test_deps_cover_every_module_a_stage_can_import():

@@ -35,7 +35,7 @@ from typing import Literal
 import numpy as np
 from tqdm.auto import tqdm
 
-from ise.constants import TASKS
+from ise.constants import ALL_TASKS
 from ise.data.shards import ShardError, episode_key, read_shard_meta, write_shard
 from ise.envs import make_env, oracle_guess, rollout
 from ise.envs.spec import get_spec
@@ -83,7 +83,7 @@ PRESETS: dict[str, dict[str, TaskPlan]] = {
                 "slide_brick": TaskPlan(10, 13, 10), "open_box": TaskPlan(10, None, 1),
                 "turn_faucet": TaskPlan(10, None, 1)},
 }
-SEED_STRIDE = 10_000  # collection seeds: task index · 10 000 + layout (evaluation uses ≥ 100 000)
+SEED_STRIDE = 10_000  # collection seeds: task index (ALL_TASKS) · 10 000 + layout (evaluation uses ≥ 100 000)
 
 
 def planned_thetas(task: str, n: int | None) -> tuple:
@@ -125,7 +125,7 @@ def plan_task(task: str, plan: TaskPlan, design: Design = "crossed") -> list[lis
     if plan.failures > len(thetas) - 1:
         raise ValueError(f"{task}: {plan.failures} distinct wrong guesses asked, but only {len(thetas) - 1} "
                          "other θ values are planned per layout")
-    t_idx = TASKS.index(task)
+    t_idx = ALL_TASKS.index(task)
     rng = np.random.default_rng([t_idx, 0xC011EC7])
     n_obj = plan.layouts * len(thetas)
     if design == "crossed":
@@ -153,7 +153,7 @@ def split_layouts(task: str, n_layouts: int, val: float, test: float, seed: int 
 
     At least one layout goes to each held-out split that has a non-zero fraction (given ≥ 3 layouts).
     """
-    rng = np.random.default_rng([TASKS.index(task), seed, 0x5B11])
+    rng = np.random.default_rng([ALL_TASKS.index(task), seed, 0x5B11])
     n_val, n_test = int(round(val * n_layouts)), int(round(test * n_layouts))
     if n_layouts >= 3:
         n_val, n_test = max(n_val, 1 if val > 0 else 0), max(n_test, 1 if test > 0 else 0)

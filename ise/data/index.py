@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ise.constants import INDEX_COLUMNS, TASKS
+from ise.constants import ALL_TASKS, INDEX_COLUMNS
 from ise.data.shards import ShardError, decode_frames, iter_shard
 
 EXTRA_COLUMNS = ("hidden_value", "guess_value", "correct", "n_frames", "layout")
@@ -41,7 +41,7 @@ def rows_to_table(rows: Iterable[dict]):
     """A pyarrow Table with the index columns, sorted by (task, object_id, attempt)."""
     import pyarrow as pa
 
-    order = {t: i for i, t in enumerate(TASKS)}
+    order = {t: i for i, t in enumerate(ALL_TASKS)}
     rows = sorted(rows, key=lambda r: (order.get(r["task"], 99), r["object_id"], r["attempt"]))
     cols = {
         "task": pa.array([r["task"] for r in rows], pa.string()),

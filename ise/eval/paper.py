@@ -56,6 +56,14 @@ APPEARANCE: Final[dict[str, dict[str, float]]] = {
 """Appendix: raw retrieval error of the hidden parameter, Random / ISE-Seen / ISE-Unseen appearance
 (the paper lists them push / box / pick / faucet / brick; no s.e. given)."""
 
+TRIPLE_FAUCET: Final[dict[str, float]] = {"(2, 14)": 0.1859, "(10, 70)": 0.3094, "(40, 280)": 0.5312,
+                                          "(120, 840)": 0.6766}
+"""Appendix: three faucets in sequence, exact-match rate of the retrieved object's modes (640 trials) per
+dataset size (successes, failures)."""
+
+TRIPLE_FAUCET_RANDOM: Final[tuple[float, float]] = (0.1187, 0.0128)
+"""Its random retrieval (mean ± s.e., one figure for every size)."""
+
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {

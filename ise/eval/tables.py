@@ -341,3 +341,49 @@ def appearance_markdown(summary: dict) -> str:
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)
+
+
+def triple_faucet_appendix(summary: dict) -> dict:
+    """``reports/tables/appendix.json``'s ``triple_faucet`` from the triple-faucet stage's summary
+    (``ise/eval/triple_faucet.py``): {size label → {"exact_match", "sem", "n"}}, "random" (mean ± s.e. over
+    every size's queries), and beside them the ceiling per size and the paper's numbers."""
+    sizes = summary["sizes"]
+    out = {label: {"exact_match": s["exact_match"]["mean"], "sem": s["exact_match"]["sem"], "n": s["exact_match"]["n"],
+                   "random": s["random"]["mean"], "ceiling": s["ceiling"]["mean"],
+                   "minus_random_separated": bool(s["minus_random"]["separated"]),
+                   **({"minus_previous": s["minus_previous"]} if "minus_previous" in s else {})}
+           for label, s in sizes.items()}
+    largest = sizes[summary["labels"][-1]]["random"]
+    out["random"] = {"mean": largest["mean"], "sem": largest["sem"], "n": largest["n"],
+                     "note": "the largest size's; every size's is in its entry"}
+    out["paper"] = {**paper.TRIPLE_FAUCET, "random": {"mean": paper.TRIPLE_FAUCET_RANDOM[0],
+                                                      "sem": paper.TRIPLE_FAUCET_RANDOM[1]}}
+    return out
+
+
+def triple_faucet_markdown(summary: dict) -> str:
+    """The appendix's triple-faucet table: exact match (± s.e.) per dataset size beside random, the
+    ceiling of what a failure shows, and the paper's numbers."""
+    labels = summary["labels"]
+    n = summary["sizes"][labels[0]]["exact_match"]["n"]
+    pr = paper.TRIPLE_FAUCET_RANDOM
+    lines = ["## Three faucets in sequence: exact match over dataset sizes", "",
+             f"Exact-match rate of the retrieved object's three modes against the scene's (expected under the "
+             f"method's retrieval, τ = {summary['tau']:g}, encoder `{summary['encoder']}`, PCA fitted per size), "
+             f"over {n} fresh scenes with a wrong guess (the same queries for every size, so differences are "
+             f"paired). Ceiling: the best any retrieval of these failures can reach (the video shows θ's letters "
+             f"up to the first jam only). Paper: random {pr[0]:.4f} ± {pr[1]:.4f}.", "",
+             "| (successes, failures) | exact match | random | − random (paired) | − previous size (paired) | ceiling | paper |",
+             "|---|---|---|---|---|---|---|"]
+    for label in labels:
+        s = summary["sizes"][label]
+        d = s["minus_random"]
+        prev = s.get("minus_previous")
+        prev_cell = f"{prev['mean']:+.4f} ± {prev['sem']:.4f}{' *' if prev['separated'] else ''}" if prev else "—"
+        ref = paper.TRIPLE_FAUCET.get(label)
+        lines.append(f"| {label} | {s['exact_match']['mean']:.4f} ± {s['exact_match']['sem']:.4f} | "
+                     f"{s['random']['mean']:.4f} ± {s['random']['sem']:.4f} | "
+                     f"{d['mean']:+.4f} ± {d['sem']:.4f}{' *' if d['separated'] else ''} | {prev_cell} | "
+                     f"{s['ceiling']['mean']:.4f} | {'—' if ref is None else f'{ref:.4f}'} |")
+    lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    return "\n".join(lines)

@@ -81,10 +81,10 @@ def test_the_stage_measures_resumes_and_feeds_the_report(tiny_data, smoke_params
 
     tables = tmp_path / "tables"
     tables.mkdir()
-    write_appendix(tables, out / "summary.json")
+    write_appendix(tables, out / "summary.json", tmp_path / "no_triple_faucet.json")
     appendix = json.loads((tables / "appendix.json").read_text())["appearance"]
     assert appendix["unseen"]["push_bar"]["error"] == summary["tasks"]["push_bar"]["unseen"]["error"]
     assert "ISE-Unseen" in (tables / "appendix.md").read_text()
-    write_appendix(tables, tmp_path / "absent.json")
+    write_appendix(tables, tmp_path / "absent.json", tmp_path / "no_triple_faucet.json")
     assert "not run" in (tables / "appendix.md").read_text() and json.loads((tables / "appendix.json").read_text()) == {}
     assert np.isfinite(appendix["unseen_minus_seen"]["push_bar"]["mean"])
