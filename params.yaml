@@ -127,7 +127,7 @@ conditioning:
   mlflow_experiment: conditioning
 
 baselines:
-  algos: [bc, cql]      # d3rlpy BC / CQL (DiscreteBC / DiscreteCQL on open box, turn faucet)
+  algos: [bc, cql, pearl_ac, hipmdp_ac]  # d3rlpy BC / CQL (DiscreteBC / DiscreteCQL on open box, turn faucet); the latent-context actor-critics (ise/baselines/latent.py)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   encoder: pixels       # whose features the observation holds (data/embeddings/<encoder>/)
   frame_dim: 32         # PCA components of the first frame's feature (0: first frame left out)
@@ -136,6 +136,10 @@ baselines:
   n_steps_per_epoch: 250  # steps between logged training metrics
   batch_size: 128
   hidden_units: [256, 256]  # MLP encoder of every network (d3rlpy's default)
+  latent_dim: 8         # pearl_ac / hipmdp_ac: latent context dimension (z, w)
+  kl_weight: 0.1        # pearl_ac: KL weight of the context encoder (PEARL's default)
+  n_contexts: 4         # pearl_ac / hipmdp_ac: random contexts (subsets of the object's other failures) per training attempt
+  infer_steps: 50       # hipmdp_ac: Adam steps of the test-time inference of w
   device: cpu
   seed: 0
   mlflow_experiment: baselines

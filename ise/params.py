@@ -440,8 +440,9 @@ class ConditioningParams(SectionModel):
     """MLflow experiment of the measurement's run."""
 
 
-BASELINE_ALGOS = ("bc", "cql")
-"""Policy-learning baselines of Table 1 (ise/baselines); each is also an evaluate / report variant."""
+BASELINE_ALGOS = ("bc", "cql", "pearl_ac", "hipmdp_ac")
+"""Policy-learning baselines (ise/baselines): Table 1's bc / cql and the latent-context actor-critics of
+issue 25 (ise/baselines/latent.py); each is also an evaluate / report variant."""
 BaselineAlgo = Literal[BASELINE_ALGOS]
 
 
@@ -454,7 +455,9 @@ class BaselinesParams(SectionModel):
     the reward is the attempt's success."""
 
     algos: list[BaselineAlgo] = Field(default_factory=lambda: list(BASELINE_ALGOS), min_length=1)
-    """Algorithms to train: bc (d3rlpy BC / DiscreteBC), cql (CQL / DiscreteCQL)."""
+    """Algorithms to train: bc (d3rlpy BC / DiscreteBC), cql (CQL / DiscreteCQL), pearl_ac (PEARL's
+    context encoder with a one-step actor-critic), hipmdp_ac (HiP-MDP's outcome model and inferred latent,
+    d3rlpy TD3+BC / DiscreteSAC on it): `ise/baselines/latent.py`."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks to train a policy for (the evaluate variants bc / cql need one for every evaluate task)."""
     encoder: Literal["pixels", "dinov2", "clip", "r3m"] = "pixels"
@@ -475,10 +478,18 @@ class BaselinesParams(SectionModel):
     """Mini-batch size (single-step transitions; d3rlpy's defaults: BC 100, CQL 256, DiscreteCQL 32)."""
     hidden_units: list[Annotated[int, Field(ge=1)]] = Field(default_factory=lambda: [256, 256], min_length=1)
     """Hidden layers of every network's MLP encoder (d3rlpy VectorEncoderFactory; its default)."""
+    latent_dim: int = Field(8, ge=1)
+    """pearl_ac / hipmdp_ac: dimension of the latent context z (PEARL) or w (HiP-MDP)."""
+    kl_weight: float = Field(0.1, ge=0)
+    """pearl_ac: β of the KL(q(z | C) ‖ N(0, I)) term of the context encoder's loss (PEARL's default 0.1)."""
+    n_contexts: int = Field(4, ge=1)
+    """pearl_ac / hipmdp_ac: random contexts (subsets of the object's other failures) per training attempt."""
+    infer_steps: int = Field(50, ge=1)
+    """hipmdp_ac: Adam steps of the test-time MAP inference of w from the attempts so far."""
     device: str = Field("cpu", min_length=1)
     """Torch device for training and inference, e.g. `cpu` or `cuda:0`."""
     seed: int = Field(0, ge=0)
-    """Seed of d3rlpy's initialisation and mini-batch sampling (d3rlpy.seed)."""
+    """Seed of d3rlpy's initialisation and mini-batch sampling (d3rlpy.seed), and of the latent baselines'."""
     mlflow_experiment: str = Field("baselines", min_length=1)
     """MLflow experiment of the training runs."""
 

@@ -20,7 +20,9 @@ from typing import Final
 
 log = logging.getLogger(__name__)
 
-ALGOS: Final[tuple[str, ...]] = ("bc", "cql")
+LATENT_ALGOS: Final[tuple[str, ...]] = ("pearl_ac", "hipmdp_ac")
+"""The latent-context actor-critics (:mod:`ise.baselines.latent`, issue 25): PEARL-AC and HiP-MDP-AC."""
+ALGOS: Final[tuple[str, ...]] = ("bc", "cql", *LATENT_ALGOS)
 """Baseline algorithms; each is also an `evaluate` / `report` variant of the same name."""
 
 D3RLPY_VERSION: Final = "2.8.0"

@@ -1,4 +1,5 @@
-"""A trained BC / CQL policy in the evaluation's closed loop: the `bc` and `cql` variants.
+"""A trained policy in the evaluation's closed loop: the `bc` and `cql` variants, and the latent-context
+`pearl_ac` and `hipmdp_ac` (:mod:`ise.baselines.latent`), which read every earlier attempt, not only the latest.
 
 A trial is the one of :func:`ise.planning.replanner.run_trial` with the video plan replaced by the
 policy: the same reset from the trial's seed and θ, the same first frame, the same scripted rollout of
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ise.baselines import LATENT_ALGOS
 from ise.baselines.dataset import ObservationSpec, action_to_guess
 from ise.baselines.train import load_trained
 from ise.data.embeddings import load_embeddings
@@ -36,7 +38,7 @@ class PolicyContext:
     algo: str
     task: str
     env: object
-    model: object  # the d3rlpy algorithm (predict)
+    model: object  # the d3rlpy algorithm (predict), or a LatentPolicy (pearl_ac / hipmdp_ac)
     spec: ObservationSpec
     encoder: object  # E, for the first frame
     retriever: object  # ise.planning.retrieval.Retriever: only its query encoding (features) is used
@@ -53,9 +55,13 @@ class PolicyContext:
         """The latest failed interaction (T, H, W, 3) uint8 → its PCA feature (k,), as retrieval's query."""
         return self.retriever.features(video[None])[0]
 
-    def act(self, frame_feature: np.ndarray, history: np.ndarray | None) -> dict:
-        """The policy's guess for this observation: guess, raw output, whether it was clipped."""
-        obs = self.spec.observation(frame_feature, history)[None]
+    def act(self, frame_feature: np.ndarray, past: list[tuple]) -> dict:
+        """The policy's guess given the earlier attempts ``past`` = [(guess, video PCA feature)], all
+        failures: guess, raw output, whether it was clipped. bc / cql read the latest failure's feature
+        only; the latent-context policies (:class:`ise.baselines.latent.LatentPolicy`) every attempt's."""
+        if self.algo in LATENT_ALGOS:
+            return self.model.act(frame_feature, past)
+        obs = self.spec.observation(frame_feature, past[-1][1] if past else None)[None]
         raw = np.asarray(self.model.predict(obs))[0]
         guess, clipped = action_to_guess(self.task, raw)
         return {"guess": guess, "policy_output": float(np.asarray(raw).reshape(-1)[0]), "clipped": bool(clipped)}
@@ -95,7 +101,8 @@ def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = Fa
     t0 = time.perf_counter()
     first = ctx.frame_feature(env.observe("object")["rgb"])
     first_seconds = time.perf_counter() - t0
-    failed_videos: list[np.ndarray] = []
+    past: list[tuple] = []  # (guess, PCA feature of its video) of every failed attempt so far
+    pending = None  # the latest failure's video, encoded at the next decision (timed there)
     attempts, videos = [], []
     # only the frames the history feature reads (all 16 for the GIFs of recorded trials)
     keep = None if record else subsample_indices(EXECUTION_FRAMES, ctx.spec.n_frames)
@@ -103,10 +110,11 @@ def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = Fa
     for attempt in range(p.max_attempts):
         sec = {"encode": first_seconds if attempt == 0 else 0.0}
         t0 = time.perf_counter()
-        history = ctx.history(failed_videos[-1]) if failed_videos else None
+        if pending is not None:
+            past.append((pending[0], ctx.history(pending[1])))
         sec["encode"] += time.perf_counter() - t0
         t0 = time.perf_counter()
-        decision = ctx.act(first, history)
+        decision = ctx.act(first, past)
         sec["policy"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         env.reset(seed=seed, options={"hidden": hidden})
@@ -128,7 +136,7 @@ def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = Fa
         if ro.success:
             solved_at = attempt
             break
-        failed_videos.append(ro.frames)
+        pending = (decision["guess"], ro.frames)
     return {"seed": seed, "hidden": _py(hidden), "solved": solved_at is not None,
             "replans": solved_at if solved_at is not None else p.max_attempts - 1,
             "attempts": attempts, "videos": videos}

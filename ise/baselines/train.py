@@ -22,6 +22,7 @@ whose fingerprint matches is kept, so an interrupted stage resumes where it stop
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -37,9 +38,23 @@ from ise.baselines.dataset import (
     action_to_guess,
     build_transitions,
     empty_message,
+    first_frame_features,
     fit_observation_spec,
     task_rows,
     to_mdp_dataset,
+)
+from ise.baselines.latent import (
+    LATENT_ALGOS,
+    LatentConfig,
+    LatentPolicy,
+    build_latent_data,
+    hipmdp_dataset,
+    infer_latents,
+    load_latent,
+    make_hipmdp_policy,
+    save_latent,
+    train_outcome_model,
+    train_pearl,
 )
 from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index
@@ -49,6 +64,8 @@ from ise.tracking import end_killed, ensure_experiment, flatten, tracking_uri
 log = logging.getLogger(__name__)
 
 MODEL_FILE, OBS_FILE, META_FILE = "model.d3", "obs.npz", "meta.json"
+LATENT_FILE = "latent.pt"
+"""The latent-context policies' networks (``ise.baselines.latent.save_latent``; HiP-MDP-AC adds ``policy.d3``)."""
 HELDOUT_SPLITS = ("val", "test")
 
 
@@ -157,11 +174,14 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
     """Train ``algo`` on ``task`` into ``out`` (or keep a finished run with the same fingerprint); its meta."""
     fp = fingerprint(algo, task, p, n_frames, emb_sha1, rows)
     meta_path = out / META_FILE
-    if meta_path.exists() and (out / MODEL_FILE).exists() and (out / OBS_FILE).exists():
+    model_file = LATENT_FILE if algo in LATENT_ALGOS else MODEL_FILE
+    if meta_path.exists() and (out / model_file).exists() and (out / OBS_FILE).exists():
         meta = json.loads(meta_path.read_text())
         if meta.get("fingerprint") == fp:
             log.info("%s/%s: already trained with these inputs (%s), kept", algo, task, out)
             return meta
+    if algo in LATENT_ALGOS:
+        return train_latent_one(algo, task, rows, emb, emb_sha1, p, n_frames, out, fp, client, experiment_id)
     d3rlpy = require_d3rlpy()
     t0 = time.perf_counter()
     spec = fit_observation_spec(task, p.encoder, rows, emb, n_frames, p.frame_dim)
@@ -230,6 +250,102 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
     return meta
 
 
+def _open_run(client, experiment_id, algo: str, task: str, p) -> str | None:
+    if client is None:
+        return None
+    from mlflow.entities import Param
+
+    run_id = client.create_run(experiment_id, run_name=f"{algo}/{task}", tags={"algo": algo, "task": task}).info.run_id
+    client.log_batch(run_id, params=[Param(k, str(v)) for k, v in flatten({"baselines": p.model_dump()}, sep=".").items()])
+    return run_id
+
+
+def latent_guess_check(policy: LatentPolicy, task: str, rows, emb: dict, splits: tuple[str, ...]) -> dict:
+    """As :func:`guess_check` for a latent-context policy: at each object's correct-guess attempt, the
+    policy's guess from the context of every earlier attempt (as at evaluation) against the correct one."""
+    spec = get_spec(task)
+    frames = first_frame_features(np.asarray(emb["raw"]), policy.spec.n_frames)
+    pca = np.asarray(emb["pca"], np.float32)
+    rows = rows.reset_index(drop=True)
+    errs = []
+    for _, grp in rows.groupby("object_id", sort=True):
+        if grp["split"].iloc[0] not in splits or not grp["correct"].any():
+            continue
+        grp = grp.sort_values("attempt")
+        col = "guess_value" if spec.continuous else "guess"
+        past = [(r[col], pca[i]) for i, r in grp.iterrows() if not r["correct"] and not r["success"]]
+        target = grp[grp["correct"]].iloc[0][col]
+        guess = policy.act(frames[grp.index[0]], past)["guess"]
+        errs.append(abs(float(guess) - float(target)) if spec.continuous else float(guess == target))
+    if not errs:
+        return {"n": 0}
+    key = "abs_guess_error" if spec.continuous else "guess_accuracy"
+    return {"n": len(errs), key: float(np.mean(errs))}
+
+
+def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames: int, out: Path, fp: str,
+                     client=None, experiment_id: str | None = None) -> dict:
+    """PEARL-AC or HiP-MDP-AC (:mod:`ise.baselines.latent`) on ``task`` into ``out``; its meta."""
+    t0 = time.perf_counter()
+    spec = fit_observation_spec(task, p.encoder, rows, emb, n_frames, p.frame_dim)
+    cfg = LatentConfig(latent_dim=p.latent_dim, kl_weight=p.kl_weight, n_contexts=p.n_contexts,
+                       infer_steps=p.infer_steps, hidden_units=list(p.hidden_units), batch_size=p.batch_size,
+                       n_steps=p.n_steps, seed=p.seed)
+    data = build_latent_data(rows, emb, spec, cfg.n_contexts, p.seed)
+    dims = {"state": int(data["state"].shape[1]), "item": int(data["context"].shape[2]),
+            "history": int(data["obj_history"].shape[1])}
+    run_id = _open_run(client, experiment_id, algo, task, p)
+    losses: dict = {}
+    try:
+        if algo == "pearl_ac":
+            model, losses = train_pearl(task, data, cfg)
+            save_latent(out, algo, task, dataclasses.asdict(cfg), pearl=model, dims=dims)
+        else:
+            d3rlpy = require_d3rlpy()
+            outcome, noise_var, _ = train_outcome_model(task, data, cfg)
+            w = infer_latents(outcome, noise_var, task, data["state"], data["context"], data["mask"], cfg.infer_steps)
+            d3rlpy.seed(p.seed)
+            policy = make_hipmdp_policy(task, p)
+            per_epoch = min(p.n_steps_per_epoch, p.n_steps)
+            logger = _MlflowAdapterFactory(client, run_id) if run_id else d3rlpy.logging.NoopAdapterFactory()
+            history = policy.fit(hipmdp_dataset(task, np.concatenate([data["state"], w], 1), data),
+                                 n_steps=(p.n_steps // per_epoch) * per_epoch, n_steps_per_epoch=per_epoch,
+                                 experiment_name=f"{algo}_{task}", with_timestamp=False, logger_adapter=logger,
+                                 show_progress=True)
+            losses = {k: float(v) for k, v in (history[-1][1] if history else {}).items()}
+            save_latent(out, algo, task, dataclasses.asdict(cfg), outcome=outcome, noise_var=noise_var, policy=policy,
+                        dims=dims)
+    except KeyboardInterrupt:
+        if run_id is not None:
+            end_killed([run_id])
+        raise
+    except Exception:
+        if run_id is not None:
+            client.set_terminated(run_id, "FAILED")
+        raise
+    spec.save(out / OBS_FILE)
+    seconds = time.perf_counter() - t0
+    trained = load_latent(out, spec)
+    check = {"train": latent_guess_check(trained, task, rows, emb, ("train",)),
+             "heldout": latent_guess_check(trained, task, rows, emb, HELDOUT_SPLITS)}
+    meta = {"algo": algo, "task": task, "fingerprint": fp, "d3rlpy_class": "DiscreteSAC/TD3PlusBC policy" if algo ==
+            "hipmdp_ac" else "own one-step actor-critic (ise.baselines.latent)", "n_transitions": int(len(data["reward"])),
+            "n_attempts_train": int(len(data["obj_index"])), "train_success_rate": float(data["obj_success"].mean()),
+            "observation_size": dims["state"], "n_steps": p.n_steps, "final_losses": losses, "guess_check": check,
+            "train_seconds": round(seconds, 2), "emb_sha1": emb_sha1, "encoder": p.encoder}
+    (out / META_FILE).write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    if run_id is not None:
+        from mlflow.entities import Metric
+
+        flat = {k: v for k, v in flatten({"guess_check": check, "final": losses}).items() if isinstance(v, (int, float))}
+        flat.update(train_seconds=seconds, n_transitions=meta["n_transitions"])
+        client.log_batch(run_id, metrics=[Metric(k, float(v), 0, 0) for k, v in flat.items()])
+        client.log_artifact(run_id, str(out / META_FILE))
+        client.set_terminated(run_id)
+    log.info("%s/%s: %d samples, %.1f s; held-out %s", algo, task, meta["n_transitions"], seconds, check["heldout"])
+    return meta
+
+
 def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tracking: bool = True) -> dict:
     """Train every ``p.algos`` × ``p.tasks`` policy; returns algo → task → meta."""
     index = read_index(Path(raw_dir) / "index.parquet")
@@ -259,11 +375,16 @@ def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tra
 
 
 def load_trained(model_dir: Path, algo: str, task: str, device: str = "cpu"):
-    """(d3rlpy algorithm, ObservationSpec, meta) of a trained policy; a clear error if it is missing."""
+    """(policy, ObservationSpec, meta) of a trained policy (the d3rlpy algorithm for bc / cql, a
+    :class:`ise.baselines.latent.LatentPolicy` for the latent-context ones); a clear error if it is missing."""
     d = Path(model_dir) / algo / task
-    if not (d / META_FILE).exists() or not (d / MODEL_FILE).exists() or not (d / OBS_FILE).exists():
+    model_file = LATENT_FILE if algo in LATENT_ALGOS else MODEL_FILE
+    if not (d / META_FILE).exists() or not (d / model_file).exists() or not (d / OBS_FILE).exists():
         raise FileNotFoundError(f"the {algo} policy for {task} ({d}) is missing: run `dvc repro baselines` "
                                 f"with {algo} in baselines.algos and {task} in baselines.tasks")
+    spec = ObservationSpec.load(d / OBS_FILE)
+    if algo in LATENT_ALGOS:
+        return load_latent(d, spec, device), spec, json.loads((d / META_FILE).read_text())
     d3rlpy = require_d3rlpy()
     model = d3rlpy.load_learnable(str(d / MODEL_FILE), device=device)
-    return model, ObservationSpec.load(d / OBS_FILE), json.loads((d / META_FILE).read_text())
+    return model, spec, json.loads((d / META_FILE).read_text())

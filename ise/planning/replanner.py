@@ -46,7 +46,7 @@ class Variant:
 
     name: str
     n: int  # candidates per replan (after the first attempt)
-    belief: str  # "retrieval" | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature)
+    belief: str  # "retrieval" | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature) | "context" (all earlier attempts)
     select: str  # "reject" | "attract" | "first" | "policy" (bc / cql: no plan, see ise/baselines/policy.py)
 
     @property
@@ -65,6 +65,9 @@ VARIANTS: dict[str, tuple[str, str]] = {
     # the baselines of Table 1: a trained policy maps (first frame, latest failed interaction) to the guess
     "bc": ("latest_failure", "policy"),
     "cql": ("latest_failure", "policy"),
+    # the latent-context baselines (issue 25): a trained policy on (first frame, latent of every earlier attempt)
+    "pearl_ac": ("context", "policy"),
+    "hipmdp_ac": ("context", "policy"),
 }
 """Variant → (belief, select); those that select among candidates use n_candidates, the others 1."""
 
