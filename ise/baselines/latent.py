@@ -12,9 +12,11 @@ trial's earlier attempts: never θ, never a later attempt (:meth:`LatentPolicy.a
 tasks r = −|ā − ā*| (ā* the oracle guess of the object's θ on the same [−1, 1] scale: action-level
 feedback, dense in the guess error); on the two-mode tasks r = 1[a = a*] (there the error is the outcome).
 
-**Training contexts**: for each training attempt, ``n_contexts`` random subsets of the object's *other*
-failed attempts (sizes uniform in 0 … all), as PEARL draws a task's context from its buffer independently
-of the RL batch (Rakelly et al. 2019, §4.2, "sampler S_c").
+**Training contexts**: for each training attempt, ``n_contexts`` random subsets of the object's failed
+attempts (sizes uniform in 0 … all, the attempt's own outcome possibly among them), as PEARL draws a
+task's context from its buffer independently of the RL batch (Rakelly et al. 2019, §4.2, "sampler S_c"):
+that is how the critic learns that a guess seen failing fails (Q(a | a failed) = its reward). Evaluation
+contexts hold earlier attempts only.
 
 **One-step actor-critic** (every attempt is terminal, so γ plays no part and Q regresses r): continuous,
 TD3+BC's objective (Fujimoto & Gu 2021, Eq. 3: the actor maximises λ·Q(s, π(s)) − (π(s) − a)², λ = α /
@@ -103,7 +105,7 @@ def action_size(task: str) -> int:
 def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, seed: int,
                       splits: tuple[str, ...] = ("train",)) -> dict:
     """Training samples of the objects in ``splits``: per attempt, ``n_contexts`` random contexts (subsets
-    of the object's other failed attempts). Arrays: ``state`` (N, ds), ``context`` (N, M, dc), ``mask``
+    of the object's failed attempts, module docstring). Arrays: ``state`` (N, ds), ``context`` (N, M, dc), ``mask``
     (N, M) (1 = a context item), ``action`` (N,) scaled float or mode index, ``reward`` (N,),
     ``target`` (N,) the correct action, ``object_id``, ``attempt``; and per object (``objects``) the
     training attempts of the outcome model: ``obj_state``, ``obj_action``, ``obj_success``, ``obj_history``,
@@ -138,7 +140,7 @@ def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, s
                 r = -abs(float(a) - float(target))
             else:
                 r = float(a == target)
-            others = [j for j in failures if j != i]
+            others = failures  # the object's evidence, this attempt's own outcome included (PEARL's sampler)
             for _ in range(n_contexts):
                 n = int(rng.integers(len(others) + 1))
                 pick = [others[int(j)] for j in rng.permutation(len(others))[:n]]
@@ -175,6 +177,21 @@ def mlp(d_in: int, hidden: list[int], d_out: int) -> nn.Sequential:
         layers += [nn.Linear(d, h), nn.ReLU()]
         d = h
     return nn.Sequential(*layers, nn.Linear(d, d_out))
+
+
+class Standardize(nn.Module):
+    """(s − mean) / std with the training states' statistics (buffers: saved with the model)."""
+
+    def __init__(self, states: np.ndarray | int):
+        super().__init__()
+        x = np.zeros((2, states), np.float32) if isinstance(states, int) else np.asarray(states, np.float32)
+        mean = x.mean(axis=0) if not isinstance(states, int) else np.zeros(states, np.float32)
+        std = x.std(axis=0) + 1e-6 if not isinstance(states, int) else np.ones(states, np.float32)
+        self.register_buffer("mean", torch.as_tensor(mean))
+        self.register_buffer("std", torch.as_tensor(std))
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        return (s - self.mean) / self.std
 
 
 class ContextEncoder(nn.Module):
@@ -230,25 +247,32 @@ class OneStepActorCritic(nn.Module):
 
 
 class Pearl(nn.Module):
-    """PEARL-AC: the context encoder and the one-step actor-critic on [s | z]."""
+    """PEARL-AC: the context encoder and the one-step actor-critic on [standardised s | z]."""
 
-    def __init__(self, d_state: int, d_item: int, n_actions: int, continuous: bool, latent_dim: int, hidden: list[int]):
+    def __init__(self, d_state: int, d_item: int, n_actions: int, continuous: bool, latent_dim: int, hidden: list[int],
+                 states: np.ndarray | None = None):
         super().__init__()
+        self.norm = Standardize(d_state if states is None else states)
         self.encoder = ContextEncoder(d_item, latent_dim, hidden)
         self.ac = OneStepActorCritic(d_state + latent_dim, n_actions, continuous, hidden)
+
+    def x(self, s: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.norm(s), z], dim=1)
 
 
 class OutcomeModel(nn.Module):
     """HiP-MDP's model of an attempt's outcome T(s, a, w) → (success logit, video feature)."""
 
-    def __init__(self, d_state: int, n_actions: int, continuous: bool, latent_dim: int, d_history: int, hidden: list[int]):
+    def __init__(self, d_state: int, n_actions: int, continuous: bool, latent_dim: int, d_history: int, hidden: list[int],
+                 states: np.ndarray | None = None):
         super().__init__()
         self.continuous, self.n_actions = continuous, n_actions
+        self.norm = Standardize(d_state if states is None else states)
         self.net = mlp(d_state + (1 if continuous else n_actions) + latent_dim, hidden, 1 + d_history)
 
     def forward(self, s: torch.Tensor, a: torch.Tensor, w: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         a = a.reshape(-1, 1).float() if self.continuous else nn.functional.one_hot(a.long(), self.n_actions).float()
-        out = self.net(torch.cat([s, a, w], dim=1))
+        out = self.net(torch.cat([self.norm(s), a, w], dim=1))
         return out[:, 0], out[:, 1:]
 
     def nll(self, s, a, w, success, history, noise_var: float) -> torch.Tensor:
@@ -286,7 +310,7 @@ def train_pearl(task: str, data: dict, cfg: LatentConfig, progress=None) -> tupl
     torch.manual_seed(cfg.seed)
     spec = get_spec(task)
     model = Pearl(data["state"].shape[1], data["context"].shape[2], action_size(task), spec.continuous, cfg.latent_dim,
-                  list(cfg.hidden_units))
+                  list(cfg.hidden_units), states=data["state"])
     opt_critic = torch.optim.Adam([*model.encoder.parameters(), *model.ac.critic.parameters()], lr=cfg.lr)
     opt_actor = torch.optim.Adam(model.ac.actor.parameters(), lr=cfg.lr)
     t = {k: torch.as_tensor(data[k]) for k in ("state", "context", "mask", "action", "reward")}
@@ -297,16 +321,16 @@ def train_pearl(task: str, data: dict, cfg: LatentConfig, progress=None) -> tupl
         mean, var = model.encoder.posterior(c, m)
         z = mean + var.sqrt() * torch.randn_like(mean)
         kl = 0.5 * (var + mean**2 - 1.0 - var.log()).sum(dim=1).mean()
-        critic, actor = model.ac.losses(torch.cat([s, z], 1), torch.cat([s, z.detach()], 1), a, r)
+        critic, actor = model.ac.losses(model.x(s, z), model.x(s, z.detach()), a, r)
         opt_critic.zero_grad()
-        (critic + cfg.kl_weight * kl).backward(retain_graph=True)
-        opt_critic.step()
         opt_actor.zero_grad()
-        actor.backward()
+        (critic + cfg.kl_weight * kl).backward()
+        actor.backward()  # through the critic (frozen in its graph) to the actor: before either step changes weights
+        opt_critic.step()
         opt_actor.step()
         if progress is not None:
             progress(step)
-        last = {"critic": float(critic), "actor": float(actor), "kl": float(kl)}
+        last = {"critic": critic.item(), "actor": actor.item(), "kl": kl.item()}
     return model, last
 
 
@@ -315,7 +339,7 @@ def train_outcome_model(task: str, data: dict, cfg: LatentConfig) -> tuple[Outco
     torch.manual_seed(cfg.seed)
     spec = get_spec(task)
     model = OutcomeModel(data["obj_state"].shape[1], action_size(task), spec.continuous, cfg.latent_dim,
-                         data["obj_history"].shape[1], list(cfg.hidden_units))
+                         data["obj_history"].shape[1], list(cfg.hidden_units), states=data["obj_state"])
     w = nn.Parameter(torch.zeros(len(data["objects"]), cfg.latent_dim))
     opt = torch.optim.Adam([*model.parameters(), w], lr=1e-3)
     t = {k: torch.as_tensor(data[k]) for k in ("obj_index", "obj_state", "obj_action", "obj_success", "obj_history")}
@@ -364,6 +388,7 @@ def infer_latents(model: OutcomeModel, noise_var: float, task: str, state: np.nd
 
 
 def _latent_dim(model: OutcomeModel, d_state: int, k: int, continuous: bool) -> int:
+    """w's size, read off the first layer (it takes [s | a | w])."""
     return model.net[0].in_features - d_state - (1 if continuous else k)
 
 
@@ -426,12 +451,12 @@ class LatentPolicy:
 
     def act(self, frame_feature: np.ndarray, past: list[tuple]) -> dict:
         """The guess for the next attempt: guess, the network's raw output, whether it was clipped."""
-        x = np.concatenate([self.state(frame_feature), self.latent(frame_feature, past)])[None].astype(np.float32)
+        s, z = self.state(frame_feature)[None], self.latent(frame_feature, past)[None]
         if self.algo == "pearl_ac":
             with torch.no_grad():
-                raw = self.pearl.ac.act(torch.as_tensor(x)).numpy()
+                raw = self.pearl.ac.act(self.pearl.x(torch.as_tensor(s), torch.as_tensor(z))).numpy()
         else:
-            raw = np.asarray(self.policy.predict(x))
+            raw = np.asarray(self.policy.predict(np.concatenate([s, z], 1).astype(np.float32)))
         guess, clipped = unscale_guess(self.task, raw)
         return {"guess": guess, "policy_output": float(np.asarray(raw, np.float64).reshape(-1)[0]), "clipped": clipped}
 

@@ -58,6 +58,7 @@ from ise.baselines.latent import (
 )
 from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index
+from ise.deps import code_sha1
 from ise.envs.spec import get_spec
 from ise.tracking import end_killed, ensure_experiment, flatten, tracking_uri
 
@@ -173,6 +174,8 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
               client=None, experiment_id: str | None = None) -> dict:
     """Train ``algo`` on ``task`` into ``out`` (or keep a finished run with the same fingerprint); its meta."""
     fp = fingerprint(algo, task, p, n_frames, emb_sha1, rows)
+    if algo in LATENT_ALGOS:  # their networks are this project's code: a change to it retrains them
+        fp = hashlib.sha1((fp + code_sha1(["ise/baselines/latent.py"])).encode()).hexdigest()
     meta_path = out / META_FILE
     model_file = LATENT_FILE if algo in LATENT_ALGOS else MODEL_FILE
     if meta_path.exists() and (out / model_file).exists() and (out / OBS_FILE).exists():

@@ -14,7 +14,7 @@ from ise.params import BaselinesParams, EvaluateParams
 pytestmark = pytest.mark.sim
 TASKS = ("push_bar", "open_box")
 F = 8  # encode.n_frames of the smoke params
-TINY = BaselinesParams(tasks=list(TASKS), frame_dim=2, n_steps=20, n_steps_per_epoch=10, batch_size=8, hidden_units=[16])
+TINY = BaselinesParams(algos=["bc", "cql"], tasks=list(TASKS), frame_dim=2, n_steps=20, n_steps_per_epoch=10, batch_size=8, hidden_units=[16])
 
 
 def _task(tiny_data, task):

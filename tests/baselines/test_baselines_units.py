@@ -98,7 +98,7 @@ def test_baselines_params_validate(tmp_path):
         load_section(tmp_path / "p.yaml", "baselines")
     assert "baselines.frame_dim" in str(err.value)
     p = load_section("params.yaml", "baselines")
-    assert p.algos == ["bc", "cql"] and p.bc_data == "success"
+    assert p.algos == ["bc", "cql", "pearl_ac", "hipmdp_ac"] and p.bc_data == "success"
     assert {"bc", "cql"} <= set(load_section("params.yaml", "evaluate").variants)
 
 
