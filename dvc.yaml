@@ -196,6 +196,7 @@ stages:
       - data/embeddings
       - ise/__init__.py
       - ise/baselines
+      - ise/deps.py
       - ise/data/__init__.py
       - ise/data/embeddings.py
       - ise/data/index.py

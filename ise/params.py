@@ -465,7 +465,7 @@ class BaselinesParams(SectionModel):
     encode.encoder set to it)."""
     frame_dim: int = Field(32, ge=0)
     """Principal components of the first frame's feature in the observation (PCA fitted on the training
-    objects' first frames; 0 = leave the first frame out)."""
+    layouts' first frames, at most one fewer than the layouts; 0 = leave the first frame out)."""
     bc_data: Literal["success", "all"] = "success"
     """What BC imitates: the successful attempts (the demonstrations; default) or every attempt (the
     collection's wrong guesses are drawn at random, so imitating them learns their average). CQL always
@@ -536,10 +536,11 @@ class EvaluateParams(SectionModel):
     an MLflow parent run per (variant, task) with a child run per trial."""
 
     variants: list[Variant] = Field(
-        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql"],
+        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql",
+                                 "pearl_ac", "hipmdp_ac"],
         min_length=1)
     """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
-    and the baselines bc, cql (their policy picks each guess: trained by the baselines stage)."""
+    and the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage)."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated."""
     n_trials: int = Field(8, ge=1)
@@ -547,7 +548,7 @@ class EvaluateParams(SectionModel):
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
-        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30})
+        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30, "pearl_ac": 30, "hipmdp_ac": 30})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)

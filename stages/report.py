@@ -32,6 +32,7 @@ import logging
 from pathlib import Path
 
 from ise.eval import ablations, figures, report, tables
+from ise.constants import TASKS
 from ise.params import load_section
 from ise.tracking import ensure_experiment, tracking_uri
 
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> None:
         for label, cell in sw["points"].items():
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
-    write_appendix(out, Path(args.appearance), Path(args.triple_faucet))
+    write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks)
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -111,9 +112,14 @@ def main(argv: list[str] | None = None) -> None:
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
 
 
-def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path) -> None:
+def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
+                   tasks=TASKS) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
     md, data = ["# Appendix experiments", ""], {}
+    if eval_dir is not None:  # the latent-context baselines beside ours: evaluate variants on Table 1's trials
+        results, _ = report.load_results(eval_dir, report.LATENT_ROWS, tasks)
+        data["latent_context"] = report.latent_context_summary(results, tasks)
+        md.append(tables.latent_context_markdown(data["latent_context"], tasks))
     if appearance_summary.exists():
         summary = json.loads(appearance_summary.read_text())
         md.append(tables.appearance_markdown(summary))

@@ -92,6 +92,7 @@ stages:
       - data/data_scale/embeddings
       - ise/__init__.py
       - ise/baselines
+      - ise/deps.py
       - ise/data/__init__.py
       - ise/data/embeddings.py
       - ise/data/index.py

@@ -4,8 +4,9 @@ Formulation (paper §5.3): each attempt is one decision. For attempt a of object
 
 - observation s = [ f | h | m ] (float32, length ``frame_dim + k + 1``):
     - f: the first frame's encoder feature E(frame 0), projected on the first ``frame_dim`` principal
-      components of the *training objects'* first frames (scikit-learn PCA, fitted here; one frame per
-      object, since every attempt of an object starts from the same scene). In the dataset E(frame 0)
+      components of the *training layouts'* first frames (scikit-learn PCA, fitted here; one frame per
+      layout, since every attempt of every object of a layout starts from the same scene; at most one
+      component fewer than the layouts, :func:`fit_observation_spec`). In the dataset E(frame 0)
       is the first per-frame block of the episode's video feature (``raw[:, :D]`` of
       ``data/embeddings/<encoder>/<task>.npz``, frame-major, frame 0 first).
     - h: the state embedding of the interaction history: the PCA encoding (L2-normalised, the
@@ -104,17 +105,24 @@ def first_frame_features(raw: np.ndarray, n_frames: int) -> np.ndarray:
 
 
 def fit_observation_spec(task: str, encoder: str, rows, emb: dict, n_frames: int, frame_dim: int) -> ObservationSpec:
-    """Fit the first-frame PCA on the training objects (one first frame each)."""
+    """Fit the first-frame PCA on the training layouts' first frames (one per layout: a layout's objects
+    share their first frame, so under the crossed design 250 objects show 10 frames).
+
+    At most ``frame_dim`` components and at most one fewer than those frames: n distinct frames span n − 1
+    directions, and a component beyond them has no training variance, so a standardising scaler would
+    blow a held-out scene's tiny offset along it up by orders of magnitude (it did: 10⁴ σ on push bar,
+    saturating every policy that read it)."""
     frames = first_frame_features(np.asarray(emb["raw"]), n_frames)
     train = rows.index[(rows["split"] == "train").to_numpy()]
-    one_per_object = rows.loc[train].groupby("object_id").head(1).index.to_numpy()
-    if len(one_per_object) == 0:
+    key = "layout" if "layout" in rows.columns else "object_id"
+    one_per_layout = rows.loc[train].groupby(key).head(1).index.to_numpy()
+    if len(one_per_layout) == 0:
         raise BaselineDataError(empty_message(task))
-    x = frames[one_per_object]
-    if frame_dim == 0 or len(one_per_object) < 2:
+    x = frames[one_per_layout]
+    if frame_dim == 0 or len(one_per_layout) < 2:
         mean, comps = x.mean(axis=0), np.zeros((0, x.shape[1]), np.float32)
     else:
-        pca = fit_pca(x, frame_dim)
+        pca = fit_pca(x, min(frame_dim, len(one_per_layout) - 1))
         mean, comps = pca.mean_, pca.components_
     return ObservationSpec(task, encoder, n_frames, mean.astype(np.float32), comps.astype(np.float32),
                            int(np.asarray(emb["pca"]).shape[1]))

@@ -66,6 +66,8 @@ log = logging.getLogger(__name__)
 
 MODEL_FILE, OBS_FILE, META_FILE = "model.d3", "obs.npz", "meta.json"
 LATENT_FILE = "latent.pt"
+LATENT_KEYS = ("latent_dim", "kl_weight", "n_contexts", "infer_steps")
+"""`baselines` params only the latent-context baselines read."""
 """The latent-context policies' networks (``ise.baselines.latent.save_latent``; HiP-MDP-AC adds ``policy.d3``)."""
 HELDOUT_SPLITS = ("val", "test")
 
@@ -140,7 +142,10 @@ def _sha1(path: Path) -> str:
 
 def fingerprint(algo: str, task: str, p, n_frames: int, emb_sha1: str, rows) -> str:
     """Hash of everything a trained policy depends on (params, data, d3rlpy version)."""
-    settings = {k: v for k, v in p.model_dump().items() if k not in ("algos", "tasks", "device", "mlflow_experiment")}
+    skip = {"algos", "tasks", "device", "mlflow_experiment"}
+    if algo not in LATENT_ALGOS:  # the latent baselines' own settings do not retrain bc / cql
+        skip |= set(LATENT_KEYS)
+    settings = {k: v for k, v in p.model_dump().items() if k not in skip}
     cols = rows[["key", "guess", "success", "split", "correct"]].astype(str).to_numpy().tolist()
     blob = json.dumps({"algo": algo, "task": task, "params": settings, "n_frames": n_frames, "emb": emb_sha1,
                        "rows": cols, "d3rlpy": D3RLPY_VERSION}, sort_keys=True)

@@ -64,6 +64,23 @@ dataset size (successes, failures)."""
 TRIPLE_FAUCET_RANDOM: Final[tuple[float, float]] = (0.1187, 0.0128)
 """Its random retrieval (mean ± s.e., one figure for every size)."""
 
+LATENT_CONTEXT: Final[dict[str, dict[str, float]]] = {
+    "HiP-MDP-AC": {"push_bar": 8.65, "pick_bar": 7.65, "slide_brick": 11.29, "open_box": 13.01, "turn_faucet": 13.03},
+    "PEARL-AC": {"push_bar": 8.64, "pick_bar": 8.99, "slide_brick": 13.20, "open_box": 13.09, "turn_faucet": 2.57},
+    "HiP-MDP-ISE": {"push_bar": 7.88, "pick_bar": 9.62, "slide_brick": 10.35, "open_box": 13.21, "turn_faucet": 13.06},
+    "PEARL-ISE": {"push_bar": 5.73, "pick_bar": 5.70, "slide_brick": 7.69, "open_box": 1.60, "turn_faucet": 1.60},
+    "Ours": {"push_bar": 4.26, "pick_bar": 3.84, "slide_brick": 6.69, "open_box": 1.25, "turn_faucet": 1.39},
+}
+"""Appendix: latent-context baselines, replans until success (Table 1's setting; no s.e. given)."""
+
+LATENT_CONTEXT_OVERALL: Final[dict[str, float]] = {"HiP-MDP-AC": 5.10, "PEARL-AC": 3.73, "HiP-MDP-ISE": 5.17,
+                                                   "PEARL-ISE": 1.28, "Ours": 1.00}
+"""Their overall, normalised to Ours."""
+
+LATENT_CONTEXT_METHOD: Final[dict[str, str]] = {"hipmdp_ac": "HiP-MDP-AC", "pearl_ac": "PEARL-AC",
+                                                "hipmdp_ise": "HiP-MDP-ISE", "pearl_ise": "PEARL-ISE", "ours": "Ours"}
+"""Our variant → the paper's row (hipmdp_ise / pearl_ise: not built yet)."""
+
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {

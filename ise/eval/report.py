@@ -204,3 +204,37 @@ def summarise(results: dict[str, dict[str, dict]], missing: list[str], variants:
         "floor": information_floor(calibration, tasks), "runtime": runtime, "missing": list(missing),
         "success_within_k": {v: {t: r.get("success_within_k") for t, r in results[v].items()} for v in variants},
     }
+
+
+LATENT_ROWS = ("hipmdp_ac", "pearl_ac", "hipmdp_ise", "pearl_ise", "ours")
+"""The latent-context appendix table's rows, in the paper's order."""
+
+
+def latent_context_summary(results: dict[str, dict[str, dict]], tasks) -> dict:
+    """``reports/tables/appendix.json``'s ``latent_context`` from the evaluate results (variant → task →
+    ``reports/eval/<variant>/<task>.json``): {variant → {task → {"replans_mean", "replans_sem", "n_trials"}}},
+    "normalised" (mean over tasks of variant / ours, as Table 1's), the paired differences against ours
+    (same seeds and θ), the variants not run, and the paper's rows."""
+    ours = results.get("ours", {})
+    out: dict = {"normalised": {}, "paired_vs_ours": {}, "not_run": [], "paper": {}}
+    for v in LATENT_ROWS:
+        r = results.get(v, {})
+        label = paper.LATENT_CONTEXT_METHOD[v]
+        out["paper"][v] = {**paper.LATENT_CONTEXT[label], "normalised": paper.LATENT_CONTEXT_OVERALL[label]}
+        if not all(t in r for t in tasks):
+            out["not_run"].append(v)
+            continue
+        out[v] = {t: {REPLANS_MEAN: r[t][REPLANS_MEAN], REPLANS_SEM: r[t][REPLANS_SEM], "n_trials": r[t]["n_trials"]}
+                  for t in tasks}
+        if all(t in ours for t in tasks):
+            out["normalised"][v] = float(np.mean([r[t][REPLANS_MEAN] / ours[t][REPLANS_MEAN] for t in tasks]))
+            if v != "ours":
+                pairs = {}
+                for t in tasks:
+                    n = min(len(r[t]["replans"]), len(ours[t]["replans"]))
+                    if r[t]["seeds"][:n] != ours[t]["seeds"][:n]:
+                        raise ValueError(f"{v} and ours on {t} ran different seeds: their trials do not pair")
+                    pairs[t] = paired_difference(r[t]["replans"][:n], ours[t]["replans"][:n])
+                out["paired_vs_ours"][v] = pairs
+    return out
+

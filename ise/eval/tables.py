@@ -6,10 +6,9 @@ stage's summary) and computes nothing itself; captions say how the numbers were 
 
 from __future__ import annotations
 
-
 from ise.constants import APPEARANCE_ROWS, CONDITIONS, REPLANS_MEAN, REPLANS_SEM, SUCCESS_RATE
 from ise.eval import paper
-from ise.eval.report import MISSING, RUNTIME_COLUMNS
+from ise.eval.report import LATENT_ROWS, MISSING, RUNTIME_COLUMNS
 
 
 def _num(x: float | None, fmt: str = "{:.2f}") -> str:
@@ -385,5 +384,29 @@ def triple_faucet_markdown(summary: dict) -> str:
                      f"{s['random']['mean']:.4f} ± {s['random']['sem']:.4f} | "
                      f"{d['mean']:+.4f} ± {d['sem']:.4f}{' *' if d['separated'] else ''} | {prev_cell} | "
                      f"{s['ceiling']['mean']:.4f} | {'—' if ref is None else f'{ref:.4f}'} |")
+    lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    return "\n".join(lines)
+
+
+def latent_context_markdown(table: dict, tasks) -> str:
+    """The appendix's latent-context table: replans (± s.e., T) beside the paper's, and a − ours paired."""
+    lines = ["## Latent-context baselines (HiP-MDP, PEARL)", "",
+             "Replans until success (max 13), Table 1's trials (same seeds and θ); normalised: mean over tasks of "
+             "variant / ours. Paper's numbers in brackets. -AC: latent-context actor-critic policies with a "
+             "privileged dense reward (`ise/baselines/latent.py`); -ISE: their latent in place of retrieval.", "",
+             "| method | " + " | ".join(tasks) + " | normalised |", "|---|" + "---|" * (len(tasks) + 1)]
+    for v in LATENT_ROWS:
+        ref = table["paper"][v]
+        if v in table["not_run"]:
+            lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} | " + " | ".join(f"not run ({ref[t]:.2f})" for t in tasks)
+                         + f" | – ({ref['normalised']:.2f}) |")
+            continue
+        cells = [f"{table[v][t][REPLANS_MEAN]:.2f} ± {table[v][t][REPLANS_SEM]:.2f} ({ref[t]:.2f})" for t in tasks]
+        norm = table["normalised"].get(v)
+        lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} | " + " | ".join(cells)
+                     + f" | {'–' if norm is None else f'{norm:.2f}'} ({ref['normalised']:.2f}) |")
+    for v, pairs in table["paired_vs_ours"].items():
+        cells = [f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}" for d in (pairs[t] for t in tasks)]
+        lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − Ours (paired) | " + " | ".join(cells) + " | |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)

@@ -144,3 +144,17 @@ def test_a_policy_trial_runs_in_the_real_scene(trained, tiny_data, algo, task):
         assert [a["guess"] for a in again["attempts"]] == [a["guess"] for a in att]
     finally:
         ctx.env.close()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_the_first_frame_pca_spans_only_the_training_layouts(tiny_data, task):
+    # a layout's objects share their first frame: n layouts span n - 1 directions, and a component beyond
+    # them (no training variance) would be blown up by the standardising scaler on a held-out scene
+    emb, rows = _task(tiny_data, task)
+    assert fit_observation_spec(task, "pixels", rows, emb, F, 32).frame_components.shape[0] == 0  # 1 training layout
+    rows = rows.assign(split="train")  # every layout a training one: 3 layouts, 2 directions
+    spec = fit_observation_spec(task, "pixels", rows, emb, F, 32)
+    assert rows["layout"].nunique() == 3 and spec.frame_components.shape[0] == 2
+    frames = first_frame_features(np.asarray(emb["raw"]), F)
+    proj = (frames - spec.frame_mean) @ spec.frame_components.T
+    assert np.all(proj.std(axis=0) > 1e-3 * np.abs(frames).mean())

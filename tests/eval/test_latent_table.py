@@ -1,0 +1,44 @@
+"""The appendix's latent-context table: rows from the evaluate results, paired against ours on the same
+seeds, normalised as Table 1, the rows not run marked, the paper beside."""
+
+from __future__ import annotations
+
+import pytest
+
+from ise.eval.report import latent_context_summary
+from ise.eval.tables import latent_context_markdown
+
+TASKS = ["push_bar", "open_box"]
+
+
+def _rec(replans: list[int], seeds: list[int] | None = None) -> dict:
+    n = len(replans)
+    mean = sum(replans) / n
+    sd = (sum((r - mean) ** 2 for r in replans) / (n - 1)) ** 0.5
+    return {"replans": replans, "seeds": seeds or list(range(200_000, 200_000 + n)), "replans_mean": mean,
+            "replans_sem": sd / n**0.5, "n_trials": n}
+
+
+def test_rows_pair_with_ours_and_normalise_as_table1():
+    results = {"ours": {"push_bar": _rec([2, 3, 4, 3]), "open_box": _rec([0, 1, 0, 1])},
+               "pearl_ac": {"push_bar": _rec([8, 9, 13, 10]), "open_box": _rec([1, 1, 2, 2])}}
+    table = latent_context_summary(results, TASKS)
+    assert set(table["not_run"]) == {"hipmdp_ac", "hipmdp_ise", "pearl_ise"}
+    assert table["pearl_ac"]["push_bar"] == {"replans_mean": 10.0, "replans_sem": pytest.approx(1.0801, abs=1e-4),
+                                             "n_trials": 4}
+    assert table["normalised"]["pearl_ac"] == pytest.approx((10.0 / 3.0 + 1.5 / 0.5) / 2)
+    assert table["normalised"]["ours"] == 1.0
+    d = table["paired_vs_ours"]["pearl_ac"]["push_bar"]
+    assert d["mean"] == pytest.approx(7.0) and d["separated"]
+    assert table["paper"]["pearl_ac"]["turn_faucet"] == 2.57 and table["paper"]["ours"]["normalised"] == 1.0
+    md = latent_context_markdown(table, TASKS)
+    assert "| PEARL-AC | 10.00 ± 1.08 (8.64) | 1.50 ± 0.29 (13.09) | 3.17 (3.73) |" in md
+    assert "| HiP-MDP-AC | not run (8.65) | not run (13.01) | – (5.10) |" in md
+    assert "| PEARL-AC − Ours (paired) | +7.00 ± " in md
+
+
+def test_trials_of_other_seeds_do_not_pair():
+    results = {"ours": {t: _rec([1, 2]) for t in TASKS},
+               "hipmdp_ac": {"push_bar": _rec([3, 4], seeds=[5, 6]), "open_box": _rec([3, 4])}}
+    with pytest.raises(ValueError, match="different seeds"):
+        latent_context_summary(results, TASKS)
