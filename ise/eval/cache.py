@@ -20,7 +20,8 @@ import logging
 import shutil
 from pathlib import Path
 
-from ise.baselines.train import MODEL_FILE
+from ise.baselines import LATENT_ALGOS
+from ise.baselines.train import LATENT_FILE, MODEL_FILE
 from ise.constants import CKPT_FILE
 from ise.deps import ROOT, code_sha1
 
@@ -118,7 +119,7 @@ def prune_memo(root: Path, current: str, keep: int = MEMO_KEEP) -> list[str]:
 
 
 def policy_setting(p, policies: list[str], baselines: Path) -> dict:
-    """What changes the bc / cql results: M, the trial seeds, the trained policies (a retrained one
+    """What changes the policies' results (bc, cql, pearl_ac, hipmdp_ac): M, the trial seeds, the trained policies (a retrained one
     starts afresh) and the code a policy trial executes; the video model, the action module and the
     planning params play no part."""
     setting = {"kind": "policy", "max_attempts": p.max_attempts, "seed_start": p.seed_start, "policies": {},
@@ -126,11 +127,17 @@ def policy_setting(p, policies: list[str], baselines: Path) -> dict:
                "dispatch_sha1": hashlib.sha1((ROOT / "ise/eval/evaluate.py").read_bytes()).hexdigest()}
     for algo in policies:
         for task in p.tasks:
-            model = baselines / algo / task / MODEL_FILE
-            if not model.exists():
-                raise SystemExit(f"the {algo} policy {model} is missing: run `dvc repro baselines` with {algo} in "
+            d = baselines / algo / task
+            # bc / cql: d3rlpy's model.d3; pearl_ac / hipmdp_ac: latent.pt (and HiP-MDP's d3rlpy policy.d3)
+            files = [d / LATENT_FILE, d / "policy.d3"] if algo in LATENT_ALGOS else [d / MODEL_FILE]
+            if not files[0].exists():
+                raise SystemExit(f"the {algo} policy {files[0]} is missing: run `dvc repro baselines` with {algo} in "
                                  f"baselines.algos and {task} in baselines.tasks")
-            setting["policies"][f"{algo}/{task}"] = hashlib.sha1(model.read_bytes()).hexdigest()
+            h = hashlib.sha1()
+            for f in files:
+                if f.exists():
+                    h.update(f.read_bytes())
+            setting["policies"][f"{algo}/{task}"] = h.hexdigest()
     return setting
 
 

@@ -41,8 +41,10 @@ def test_observations_actions_rewards_line_up_with_the_index(tiny_data, task):
         assert tr["actions"].tolist() == [get_spec(task).modes.index(g) for g in train["guess"]]
     frames, k = first_frame_features(emb["raw"], F), emb["pca"].shape[1]
     assert frames.shape[1] * F == emb["raw"].shape[1]
+    d = spec.frame_components.shape[0]  # at most layouts - 1 (test_the_first_frame_pca_spans_only_the_training_layouts)
+    assert tr["observations"].shape[1] == d + k + 1
     for i, (pos, row) in enumerate(train.iterrows()):
-        f, h, m = tr["observations"][i, :2], tr["observations"][i, 2:2 + k], tr["observations"][i, -1]
+        f, h, m = tr["observations"][i, :d], tr["observations"][i, d:d + k], tr["observations"][i, -1]
         assert np.allclose(f, (frames[pos] - spec.frame_mean) @ spec.frame_components.T, atol=1e-5)
         before = train[(train["object_id"] == row["object_id"]) & (train["attempt"] < row["attempt"]) & ~train["success"]]
         if before.empty:
