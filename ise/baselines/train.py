@@ -22,6 +22,7 @@ whose fingerprint matches is kept, so an interrupted stage resumes where it stop
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -209,26 +210,11 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
     model = make_algo(algo, task, p)
     per_epoch = min(p.n_steps_per_epoch, p.n_steps)
     n_steps = (p.n_steps // per_epoch) * per_epoch  # d3rlpy runs whole epochs
-    run_id = None
-    if client is not None:
-        from mlflow.entities import Param
-
-        run_id = client.create_run(experiment_id, run_name=f"{algo}/{task}", tags={"algo": algo, "task": task}).info.run_id
-        client.log_batch(run_id, params=[Param(k, str(v)) for k, v in flatten({"baselines": p.model_dump()}, sep=".").items()])
-        logger = _MlflowAdapterFactory(client, run_id)
-    else:
-        logger = d3rlpy.logging.NoopAdapterFactory()
-    try:
+    run_id = _open_run(client, experiment_id, algo, task, p)
+    logger = _MlflowAdapterFactory(client, run_id) if run_id else d3rlpy.logging.NoopAdapterFactory()
+    with _ends_on_error(client, run_id):
         history = model.fit(dataset, n_steps=n_steps, n_steps_per_epoch=per_epoch, experiment_name=f"{algo}_{task}",
                             with_timestamp=False, logger_adapter=logger, show_progress=True)
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (ise.tracking.stop_on_sigterm): the run ends KILLED
-        if run_id is not None:
-            end_killed([run_id])
-        raise
-    except Exception:
-        if run_id is not None:
-            client.set_terminated(run_id, "FAILED")
-        raise
     seconds = time.perf_counter() - t0
     heldout = build_transitions(rows, emb, spec, HELDOUT_SPLITS)
     check = {"train": guess_check(model, task, train, train["actions"]),
@@ -258,7 +244,23 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
     return meta
 
 
+@contextlib.contextmanager
+def _ends_on_error(client, run_id: str | None):
+    """The (algo, task) MLflow run ends KILLED on Ctrl-C or SIGTERM (ise.tracking.stop_on_sigterm), FAILED on an error."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        if run_id is not None:
+            end_killed([run_id])
+        raise
+    except Exception:
+        if run_id is not None:
+            client.set_terminated(run_id, "FAILED")
+        raise
+
+
 def _open_run(client, experiment_id, algo: str, task: str, p) -> str | None:
+    """The MLflow run of (algo, task) with the baselines params, or None without tracking."""
     if client is None:
         return None
     from mlflow.entities import Param
@@ -304,7 +306,7 @@ def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_
             "history": int(data["obj_history"].shape[1])}
     run_id = _open_run(client, experiment_id, algo, task, p)
     losses: dict = {}
-    try:
+    with _ends_on_error(client, run_id):
         if algo == "pearl_ac":
             model, losses = train_pearl(task, data, cfg)
             save_latent(out, algo, task, dataclasses.asdict(cfg), pearl=model, dims=dims)
@@ -323,14 +325,6 @@ def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_
             losses = {k: float(v) for k, v in (history[-1][1] if history else {}).items()}
             save_latent(out, algo, task, dataclasses.asdict(cfg), outcome=outcome, noise_var=noise_var, policy=policy,
                         dims=dims)
-    except KeyboardInterrupt:
-        if run_id is not None:
-            end_killed([run_id])
-        raise
-    except Exception:
-        if run_id is not None:
-            client.set_terminated(run_id, "FAILED")
-        raise
     spec.save(out / OBS_FILE)
     seconds = time.perf_counter() - t0
     trained = load_latent(out, spec)
