@@ -13,10 +13,10 @@ from typing import Final, Literal
 
 Task = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet"]
 TASKS: Final[tuple[str, ...]] = ("push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet")
-AnyTask = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet", "turn_faucets"]
+AnyTask = Literal["push_bar", "pick_bar", "slide_brick", "open_box", "turn_faucet", "turn_faucets", "open_door"]
 """A suite task or an extra one (what the calibrate stage takes)."""
-EXTRA_TASKS: Final[tuple[str, ...]] = ("turn_faucets",)
-"""Tasks beyond the suite's five (issue 23's harder ones): built by ``ise.envs.make_env`` like the five, not
+EXTRA_TASKS: Final[tuple[str, ...]] = ("turn_faucets", "open_door")
+"""Tasks beyond the suite's five (issue 23's three faucets, issue 24's push-or-pull door): built by ``ise.envs.make_env`` like the five, not
 in any stage's default task list."""
 ALL_TASKS: Final[tuple[str, ...]] = TASKS + EXTRA_TASKS
 """Every task ``make_env`` builds, in the order that numbers them (collection seeds ``index · 10 000 + layout``)."""

@@ -24,6 +24,10 @@ def _classes(task: str):
         from ise.envs import faucets
 
         return faucets.TurnFaucetsEnv, faucets.TurnFaucetsPolicy
+    if task == "open_door":
+        from ise.envs import door
+
+        return door.OpenDoorEnv, door.OpenDoorPolicy
     if task == "open_box":
         from ise.envs import box
 

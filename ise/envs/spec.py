@@ -121,6 +121,8 @@ SPECS: dict[str, TaskSpec] = {
 FAUCETS_MODES = tuple(a + b + c for a in "oc" for b in "oc" for c in "oc")
 """turn_faucets: one letter per faucet, left to right, ``o`` open (CCW) or ``c`` close (CW)."""
 SPECS["turn_faucets"] = TaskSpec("turn_faucets", "discrete", FAUCETS_MODES, modes=FAUCETS_MODES)
+SPECS["open_door"] = TaskSpec("open_door", "discrete", ("push", "pull"), modes=("push", "pull"))
+"""open_door: the way the door opens, away from the robot (``push``) or towards it (``pull``)."""
 assert tuple(SPECS)[: len(TASKS)] == TASKS and tuple(SPECS)[len(TASKS):] == EXTRA_TASKS
 
 
