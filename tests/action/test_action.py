@@ -187,10 +187,10 @@ def test_decode_plan_rejects_bad_inputs_with_clear_errors():
 
 
 def test_every_task_has_a_decoder_that_declares_its_inputs():
-    assert tuple(DECODERS) == TASKS
+    assert tuple(DECODERS) == TASKS + ("open_door",)  # the suite's five in order, then the extra task that has one
     plan, depth, mask, cmat = _inputs()
     goal = np.array([0.0, 0.88, 0.02])
-    for task in TASKS:
+    for task in DECODERS:
         dec = get_decoder(task)
         assert dec.task == task and dec.wrist in ("required", "fallback")
         assert isinstance(dec.readout, LinearReadout if get_spec(task).continuous else ThresholdReadout)
@@ -205,8 +205,8 @@ def test_every_task_has_a_decoder_that_declares_its_inputs():
         else:  # a goal is ignored
             assert dec.check(plan, depth, mask, cmat, wrist_mask=mask, goal=goal).goal is None
     # what each task declares (a decoder that stopped declaring an input would pass the loop above)
-    assert [t for t in TASKS if DECODERS[t].wrist == "required"] == ["push_bar", "pick_bar", "slide_brick"]
-    assert [t for t in TASKS if DECODERS[t].goal] == ["push_bar"]
+    assert [t for t in DECODERS if DECODERS[t].wrist == "required"] == ["push_bar", "pick_bar", "slide_brick"]
+    assert [t for t in DECODERS if DECODERS[t].goal] == ["push_bar"]
     with pytest.raises(ValueError, match="no action decoder for task 'stack_cups'"):
         get_decoder("stack_cups")
 
