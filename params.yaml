@@ -213,6 +213,12 @@ appearance:             # retrieval under an unseen object appearance (issue 23)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   mlflow_experiment: appearance
 
+door:                   # the push-or-pull door (issue 24 part 2): its own pipeline (experiments/door/dvc.yaml), run by `make door`
+  layouts: 5            # training layouts x 2 modes = objects, one failure + one success each: 20 videos (10 / 10, the paper's)
+  heldout_layouts: 10   # more layouts collected the same way, split test: the Action Module is measured on them
+  workers: 2
+  mlflow_experiment: door
+
 triple_faucet:          # retrieval on three faucets in sequence (issue 23): its own pipeline (experiments/triple_faucet/dvc.yaml), run by `make triple-faucet`
   layouts: 15           # collected layouts x the 8 modes = objects, each tried with all 8 guesses (7 failures, 1 success)
   sizes: [2, 10, 40, 120]  # dataset sizes in objects, nested: n objects = (n, 7n) (successes, failures), the paper's four

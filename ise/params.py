@@ -813,6 +813,26 @@ class TripleFaucetParams(SectionModel):
             raise ValueError(f"sizes must be distinct and increasing, got {self.sizes}")
         return self
 
+@section("door")
+class DoorParams(SectionModel):
+    """The push-or-pull door (issue 24 part 2; the paper's real-robot door, §5.6, simulated): the extra task
+    `open_door`, its videos collected as the paper's (10 successes, 10 failures) plus held-out layouts,
+    and its Action Module's threshold fitted on the training videos and measured on the held-out ones.
+    A separate pipeline (`experiments/door/dvc.yaml`, run by `make door`), not part of the default
+    `dvc repro`. `stages/door_collect.py`, `stages/door_action.py`; `reports/door/`."""
+
+    layouts: int = Field(5, ge=1)
+    """Training layouts; each holds both modes as objects, each object one failure (the other mode) and one
+    success: 4 videos per layout (5: the paper's 20 door videos, 10 / 10)."""
+    heldout_layouts: int = Field(10, ge=1)
+    """Further layouts collected the same way, split `test`: no training reads them; the Action Module is
+    measured on them."""
+    workers: int = Field(2, ge=1)
+    """Worker processes (collection, decoding)."""
+    mlflow_experiment: str = Field("door", min_length=1)
+    """MLflow experiment of the door pipeline's runs."""
+
+
 # --- loading ---------------------------------------------------------------------------------------
 
 

@@ -196,3 +196,9 @@ triple_faucet:
   order_seed: 0
   workers: 2
   mlflow_experiment: triple_faucet-smoke
+
+door:
+  layouts: 1
+  heldout_layouts: 1
+  workers: 1
+  mlflow_experiment: door-smoke

@@ -68,8 +68,8 @@ def _script(stage: str) -> str:
     return "stages/sweep.py" if stage.startswith("sweep_") else f"stages/{stage}.py"
 
 
-PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml")
-"""The default pipeline, the data-scale ablation's and the triple faucet's (their stages run from the
+PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml", "experiments/door/dvc.yaml")
+"""The default pipeline, the data-scale ablation's, the triple faucet's and the door's (their stages run from the
 repository root)."""
 
 
