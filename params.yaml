@@ -145,10 +145,10 @@ baselines:
   mlflow_experiment: baselines
 
 evaluate:
-  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql, pearl_ac, hipmdp_ac]  # design §2 (also: attract); pearl_ac / hipmdp_ac: issue 25's latent-context baselines
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql, pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise]  # design §2 (also: attract); *_ac / *_ise: issue 25's latent-context baselines, as policies / in place of retrieval
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
-  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30, pearl_ac: 30, hipmdp_ac: 30}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant
+  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30, pearl_ac: 30, hipmdp_ac: 30, pearl_ise: 30, hipmdp_ise: 30}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant
   max_attempts: 14      # M
   seed_start: 200000    # trial seeds (disjoint from collection and calibration)
   n_candidates: 2       # n for the variants that reject / attract

@@ -36,6 +36,10 @@ APPEARANCES: Final[tuple[str, ...]] = ("default", "randomized")
 ``randomized``, per scene its visible geoms lose their material and texture and take one colour drawn
 uniformly in HSV (saturation ≥ 0.5, value ≥ 0.35): an appearance no training object has. Visual only."""
 
+ISE_LATENTS: Final[dict[str, str]] = {"pearl_ise": "pearl_ac", "hipmdp_ise": "hipmdp_ac"}
+"""The -ISE variants (the paper's PEARL-ISE, HiP-MDP-ISE) → the latent-context policy whose latent, mapped into
+the state-embedding space, conditions the planner in place of retrieval (``ise.baselines.latent.LatentEmbedding``)."""
+
 # --- evaluation metric keys (docs/design.md §5, §7) -------------------------------------------------
 
 REPLANS_MEAN: Final = "replans_mean"

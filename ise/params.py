@@ -526,7 +526,8 @@ def sampler_problem(solver: str, spacing: str, steps: int | None = None,
 REJECT_KERNELS = ("l2", "features", "masked_l2", "masked_features", "dinov2")
 """Rejection distances (`evaluate.reject_kernel`), built by :func:`ise.planning.rejection.make_kernel`."""
 
-VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS)
+VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS,
+            "pearl_ise", "hipmdp_ise")
 Variant = Literal[VARIANTS]  # the method variants of design §2 (Literal of a tuple = Literal of its items)
 
 
@@ -537,10 +538,12 @@ class EvaluateParams(SectionModel):
 
     variants: list[Variant] = Field(
         default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql",
-                                 "pearl_ac", "hipmdp_ac"],
+                                 "pearl_ac", "hipmdp_ac", "pearl_ise", "hipmdp_ise"],
         min_length=1)
     """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
-    and the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage)."""
+    the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage);
+    and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in place
+    of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the baselines stage's pearl_ac / hipmdp_ac)."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated."""
     n_trials: int = Field(8, ge=1)
@@ -548,7 +551,8 @@ class EvaluateParams(SectionModel):
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
-        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30, "pearl_ac": 30, "hipmdp_ac": 30})
+        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30, "pearl_ac": 30, "hipmdp_ac": 30,
+                                 "pearl_ise": 30, "hipmdp_ise": 30})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)

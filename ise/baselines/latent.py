@@ -41,6 +41,14 @@ optimising the same likelihood. The policy is d3rlpy's (TD3+BC on the continuous
 the two-mode ones) on the observation [s | w], with w inferred so from each training sample's context:
 it is trained on the latents it will see.
 
+**HiP-MDP-ISE and PEARL-ISE** (the paper's -ISE rows): ISE with the Retrieval Module replaced by the
+method's latent. After each failure the trial's context gives z (PEARL: the posterior mean of q(z | C);
+HiP-MDP: the MAP w), and ŝ = [z | 1]·W conditions every candidate plan in place of the retrieved embedding;
+generator, rejection and Action Module are ISE's. W is a ridge regression (:data:`MAP_RIDGE`) fitted on
+the training objects: for each, z of its own failed attempts → its canonical state vector (what retrieval
+returns for it): :func:`fit_latent_map`, :class:`LatentEmbedding`. Simplified: a linear map (the paper
+does not say which map it used).
+
 **Why PEARL's actor-critic is not d3rlpy's**: d3rlpy 2.8.0's algorithms take a fixed observation vector
 through one encoder per network, built from an ``EncoderFactory``, and their losses take no extra term;
 PEARL needs one context encoder shared by actor and critic, trained by the critic's loss plus a KL term
@@ -51,7 +59,6 @@ so the small one-step actor-critic above is written here (HiP-MDP's policy, on a
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
@@ -102,14 +109,12 @@ def action_size(task: str) -> int:
     return 1 if spec.continuous else len(spec.modes)
 
 
-def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, seed: int,
-                      splits: tuple[str, ...] = ("train",)) -> dict:
-    """Training samples of the objects in ``splits``: per attempt, ``n_contexts`` random contexts (subsets
-    of the object's failed attempts, module docstring). Arrays: ``state`` (N, ds), ``context`` (N, M, dc), ``mask``
-    (N, M) (1 = a context item), ``action`` (N,) scaled float or mode index, ``reward`` (N,),
-    ``target`` (N,) the correct action, ``object_id``, ``attempt``; and per object (``objects``) the
-    training attempts of the outcome model: ``obj_state``, ``obj_action``, ``obj_success``, ``obj_history``,
-    ``obj_index`` (N_att,) rows into ``objects``."""
+def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, seed: int) -> dict:
+    """Training samples of the training objects: per attempt, ``n_contexts`` random contexts (subsets of
+    the object's failed attempts, module docstring). Arrays: ``state`` (N, ds), ``context`` (N, M, dc), ``mask``
+    (N, M) (1 = a context item), ``action`` (N,) scaled float or mode index, ``reward`` (N,); and per
+    object (``objects``) the training attempts of the outcome model: ``obj_state``, ``obj_action``,
+    ``obj_success``, ``obj_history``, ``obj_index`` (N_att,) rows into ``objects``."""
     task = spec.task
     tspec = get_spec(task)
     frames = first_frame_features(np.asarray(emb["raw"]), spec.n_frames)
@@ -118,7 +123,7 @@ def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, s
     rows = rows.reset_index(drop=True)
     samples, objects, outcome = [], [], []
     for obj, grp in rows.groupby("object_id", sort=True):
-        if grp["split"].iloc[0] not in splits:
+        if grp["split"].iloc[0] != "train":
             continue
         grp = grp.sort_values("attempt")
         correct = grp[grp["correct"]]
@@ -140,18 +145,18 @@ def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, s
                 r = -abs(float(a) - float(target))
             else:
                 r = float(a == target)
-            others = failures  # the object's evidence, this attempt's own outcome included (PEARL's sampler)
+            # the object's evidence, this attempt's own outcome included (PEARL's sampler)
             for _ in range(n_contexts):
-                n = int(rng.integers(len(others) + 1))
-                pick = [others[int(j)] for j in rng.permutation(len(others))[:n]]
-                samples.append((s, [items[j][0] for j in pick], a, r, target, int(obj), int(grp.loc[i, "attempt"])))
+                n = int(rng.integers(len(failures) + 1))
+                pick = [failures[int(j)] for j in rng.permutation(len(failures))[:n]]
+                samples.append((s, [items[j][0] for j in pick], a, r))
     if not samples:
         raise ValueError(f"{task}: no training object with a correct-guess attempt for the latent baselines")
     m = max(1, max(len(c) for _, c, *_ in samples))
     dc = action_size(task) + pca.shape[1]  # [ā | h]
     ctx = np.zeros((len(samples), m, dc), np.float32)
     mask = np.zeros((len(samples), m), np.float32)
-    for n, (_, c, *_rest) in enumerate(samples):
+    for n, (_, c, _, _) in enumerate(samples):
         if c:
             ctx[n, : len(c)] = np.stack(c)
             mask[n, : len(c)] = 1.0
@@ -159,8 +164,7 @@ def build_latent_data(rows, emb: dict, spec: ObservationSpec, n_contexts: int, s
     return {
         "state": np.stack([x[0] for x in samples]).astype(np.float32), "context": ctx, "mask": mask,
         "action": np.array([x[2] for x in samples], act_dtype), "reward": np.array([x[3] for x in samples], np.float32),
-        "target": np.array([x[4] for x in samples], act_dtype), "object_id": np.array([x[5] for x in samples]),
-        "attempt": np.array([x[6] for x in samples]), "objects": np.array(objects),
+        "objects": np.array(objects),
         "obj_index": np.array([o[0] for o in outcome]), "obj_state": np.stack([o[1] for o in outcome]).astype(np.float32),
         "obj_action": np.array([o[2] for o in outcome], act_dtype),
         "obj_success": np.array([o[3] for o in outcome], np.float32),
@@ -183,10 +187,13 @@ class Standardize(nn.Module):
     """(s − mean) / std with the training states' statistics (buffers: saved with the model)."""
 
     def __init__(self, states: np.ndarray | int):
+        """``states``: the training states (N, d), or d alone (identity; a saved model's buffers are loaded next)."""
         super().__init__()
-        x = np.zeros((2, states), np.float32) if isinstance(states, int) else np.asarray(states, np.float32)
-        mean = x.mean(axis=0) if not isinstance(states, int) else np.zeros(states, np.float32)
-        std = x.std(axis=0) + 1e-6 if not isinstance(states, int) else np.ones(states, np.float32)
+        if isinstance(states, int):
+            mean, std = np.zeros(states, np.float32), np.ones(states, np.float32)
+        else:
+            x = np.asarray(states, np.float32)
+            mean, std = x.mean(axis=0), x.std(axis=0) + 1e-6
         self.register_buffer("mean", torch.as_tensor(mean))
         self.register_buffer("std", torch.as_tensor(std))
 
@@ -492,5 +499,81 @@ def load_latent(out: Path, spec: ObservationSpec, device: str = "cpu") -> Latent
     return LatentPolicy(algo, task, spec, cfg, outcome=outcome.eval(), noise_var=blob["noise_var"], policy=policy)
 
 
-def config_json(cfg: LatentConfig) -> str:
-    return json.dumps(dataclasses.asdict(cfg), sort_keys=True)
+
+# --- HiP-MDP-ISE and PEARL-ISE: the latent in place of ISE's Retrieval Module -------------------------
+
+
+MAP_RIDGE = 1e-2
+"""Ridge of the latent → state-embedding map, relative to the mean squared latent (so it does not
+depend on the latent's scale)."""
+
+
+@dataclasses.dataclass
+class LatentEmbedding:
+    """-ISE's belief (the paper's HiP-MDP-ISE / PEARL-ISE): the latent-context baseline's latent of the
+    attempts so far, mapped into the planner's state-embedding space, ŝ = [z | 1] · W.
+
+    ``W`` is fitted by ridge regression on the training objects (:func:`fit_latent_map`): for each, z is
+    the latent of its own failed attempts (the context a trial would have after them: the policy's
+    :meth:`LatentPolicy.latent`, PEARL's posterior mean, HiP-MDP's MAP w), the target its canonical state
+    vector (what retrieval returns for it). So the latent replaces the retrieved embedding and the rest of
+    ISE (generator, rejection, Action Module) is kept.
+    """
+
+    policy: LatentPolicy
+    weights: np.ndarray  # (d_z + 1, D)
+    fit: dict  # n objects, in-sample R², the latents' spread
+    encoder: object = None  # E of the policy's first-frame feature (ise.baselines.policy builds it)
+    retriever: object = None  # its history feature: a Retriever's query encoding (features)
+
+    def frame_feature(self, rgb: np.ndarray) -> np.ndarray:
+        """E(first frame) (D,) from the uint8 (H, W, 3) frame, as the policy's trials encode it."""
+        return self.encoder.encode_frames(rgb[None])[0]
+
+    def history(self, video: np.ndarray) -> np.ndarray:
+        """A failed interaction (T, H, W, 3) uint8 → its PCA feature (k,), the policy's context feature."""
+        return self.retriever.features(video[None])[0]
+
+    def embed(self, frame_feature: np.ndarray, past: list[tuple]) -> np.ndarray:
+        """ŝ (D,) from the first frame's feature and the earlier attempts ``past`` = [(guess, video PCA feature)]."""
+        z = self.policy.latent(frame_feature, past)
+        return (np.append(z, 1.0) @ self.weights).astype(np.float32)
+
+
+def object_contexts(rows, emb: dict, n_frames: int) -> list[tuple[int, np.ndarray, list[tuple]]]:
+    """Per training object with a success video, in ``emb["object_ids"]`` order: (its row there, its first
+    frame's feature E(frame 0), its failed attempts [(guess, video PCA feature)] in attempt order)."""
+    tspec = get_spec(rows["task"].iloc[0])
+    frames = first_frame_features(np.asarray(emb["raw"]), n_frames)
+    pca = np.asarray(emb["pca"], np.float32)
+    rows = rows.reset_index(drop=True)
+    by_object = {int(o): g.sort_values("attempt") for o, g in rows.groupby("object_id", sort=True)}
+    train = np.asarray(emb["object_split"]) == "train"
+    out = []
+    for r, o in enumerate(np.asarray(emb["object_ids"]).astype(int)):
+        if not train[r] or o not in by_object:
+            continue
+        grp = by_object[o]
+        past = [(row["guess_value"] if tspec.continuous else row["guess"], pca[i])
+                for i, row in grp.iterrows() if not row["success"]]
+        out.append((r, frames[grp.index[0]], past))
+    return out
+
+
+def fit_latent_map(policy: LatentPolicy, rows, emb: dict, states: np.ndarray, ridge: float = MAP_RIDGE) -> LatentEmbedding:
+    """Fit -ISE's map z → state vector on the training objects (:class:`LatentEmbedding`). ``rows``: the
+    task's index rows (aligned with ``emb``'s episodes); ``states``: the model's state vectors per object
+    (rows aligned with ``emb["object_ids"]``, :func:`ise.data.datamodule.model_states`)."""
+    objects = object_contexts(rows, emb, policy.spec.n_frames)
+    if len(objects) < 2:
+        raise ValueError(f"{policy.task}: {len(objects)} training objects to fit the {policy.algo} latent map on (need 2)")
+    z = np.stack([policy.latent(f, past) for _, f, past in objects]).astype(np.float64)
+    y = np.asarray(states, np.float64)[[r for r, _, _ in objects]]
+    x = np.concatenate([z, np.ones((len(z), 1))], axis=1)
+    reg = ridge * float(np.mean(z**2) + 1e-12) * np.eye(x.shape[1])
+    reg[-1, -1] = 0.0  # the intercept is not shrunk
+    w = np.linalg.solve(x.T @ x + reg, x.T @ y)
+    resid = ((x @ w - y) ** 2).sum()
+    r2 = 1.0 - resid / max(float(((y - y.mean(axis=0)) ** 2).sum()), 1e-12)
+    return LatentEmbedding(policy, w.astype(np.float32), {"n_objects": len(objects), "r2": float(r2),
+                                                          "latent_std": float(z.std(axis=0).mean())})

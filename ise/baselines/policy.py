@@ -21,6 +21,7 @@ import numpy as np
 
 from ise.baselines import LATENT_ALGOS
 from ise.baselines.dataset import ObservationSpec, action_to_guess
+from ise.baselines.latent import fit_latent_map
 from ise.baselines.train import load_trained
 from ise.data.embeddings import load_embeddings
 from ise.encoders import make_encoder, subsample_indices
@@ -67,6 +68,18 @@ class PolicyContext:
         return {"guess": guess, "policy_output": float(np.asarray(raw).reshape(-1)[0]), "clipped": bool(clipped)}
 
 
+def _load_policy(algo: str, task: str, paths: dict, device: str = "cpu") -> tuple:
+    """The trained policy of (algo, task), its observation spec, its embeddings, encoder and query encoding."""
+    model, spec, meta = load_trained(Path(paths["baselines"]), algo, task, device)
+    emb_path = Path(paths["embeddings"]) / spec.encoder / f"{task}.npz"
+    emb = load_embeddings(emb_path)
+    if hashlib.sha1(emb_path.read_bytes()).hexdigest() != meta["emb_sha1"]:
+        raise ValueError(f"{emb_path} changed since the {algo} policy of {task} was trained: run `dvc repro baselines`")
+    encoder = make_encoder(spec.encoder, weights=None if spec.encoder == "pixels" else paths.get("weights"))
+    retriever = Retriever(emb, encoder, np.asarray(emb["canonical_pca"]), n_frames=spec.n_frames)
+    return model, spec, emb, encoder, retriever
+
+
 def build_policy_context(algo: str, task: str, paths: dict, device: str = "cpu",
                          background: str = "plain", appearance: str = "default") -> PolicyContext:
     """Load the trained policy of (algo, task) from ``paths["baselines"]`` with its encoder and PCA, and
@@ -76,14 +89,24 @@ def build_policy_context(algo: str, task: str, paths: dict, device: str = "cpu",
         FileNotFoundError: the policy or the embeddings are missing (the message names the stage to run).
         ValueError: the embeddings changed since the policy was trained.
     """
-    model, spec, meta = load_trained(Path(paths["baselines"]), algo, task, device)
-    emb_path = Path(paths["embeddings"]) / spec.encoder / f"{task}.npz"
-    emb = load_embeddings(emb_path)
-    if hashlib.sha1(emb_path.read_bytes()).hexdigest() != meta["emb_sha1"]:
-        raise ValueError(f"{emb_path} changed since the {algo} policy of {task} was trained: run `dvc repro baselines`")
-    encoder = make_encoder(spec.encoder, weights=None if spec.encoder == "pixels" else paths.get("weights"))
-    retriever = Retriever(emb, encoder, np.asarray(emb["canonical_pca"]), n_frames=spec.n_frames)
+    model, spec, _, encoder, retriever = _load_policy(algo, task, paths, device)
     return PolicyContext(algo, task, make_env(task, background=background, appearance=appearance), model, spec, encoder, retriever)
+
+
+def build_latent_embedding(algo: str, task: str, paths: dict, rows, states: np.ndarray, device: str = "cpu"):
+    """-ISE's belief for (algo, task): the trained latent-context policy (pearl_ac / hipmdp_ac) and its
+    latent → state-embedding map fitted on the training objects (:func:`ise.baselines.latent.fit_latent_map`;
+    ``rows``: the task's index rows, ``states``: the planner's state vectors per object of the policy's
+    embeddings). Raises as :func:`build_policy_context`, and ValueError for a policy without a latent."""
+    if algo not in LATENT_ALGOS:
+        raise ValueError(f"{algo!r} has no latent to condition a planner on: choose one of {list(LATENT_ALGOS)}")
+    model, spec, emb, encoder, retriever = _load_policy(algo, task, paths, device)
+    if len(states) != len(emb["object_ids"]):
+        raise ValueError(f"{len(states)} state vectors for the {len(emb['object_ids'])} objects of the {algo} "
+                         f"policy's embeddings ({spec.encoder}): the planner and the policy must share an encoder")
+    fitted = fit_latent_map(model, rows, emb, states)
+    fitted.encoder, fitted.retriever = encoder, retriever
+    return fitted
 
 
 def run_policy_trial(ctx: PolicyContext, p, seed: int, hidden, record: bool = False) -> dict:

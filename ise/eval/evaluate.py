@@ -29,8 +29,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ise.action import CALIBRATION_PATH, load_calibration
-from ise.baselines.policy import build_policy_context, run_policy_trial
-from ise.constants import SECONDS_COMPONENTS
+from ise.baselines.policy import build_latent_embedding, build_policy_context, run_policy_trial
+from ise.constants import ISE_LATENTS, SECONDS_COMPONENTS
 from ise.data.datamodule import model_states, resize_video, to_model
 from ise.data.embeddings import load_embeddings
 from ise.data.index import load_frames, read_index
@@ -101,8 +101,11 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
         for k in emb["canonical_key"].astype(str)])
     kernel = make_kernel(p.reject_kernel, retriever, p.reject_weights, p.mask_dilate)
     memo = Memo(paths["memo"], paths["memo_namespace"]) if paths.get("memo") else None
+    # the -ISE variants' beliefs: the latent-context policy's latent mapped onto these state vectors
+    latents = {name: build_latent_embedding(ISE_LATENTS[name], task, paths, rows, states)
+               for name in p.variants if name in ISE_LATENTS}
     return TaskContext(task, env, planner, retriever, states, canonical_videos, action_params, kernel,
-                       calibration=load_calibration(), memo=memo)
+                       calibration=load_calibration(), memo=memo, latents=latents)
 
 
 def run_job(job: Job) -> dict:

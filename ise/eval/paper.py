@@ -79,7 +79,7 @@ LATENT_CONTEXT_OVERALL: Final[dict[str, float]] = {"HiP-MDP-AC": 5.10, "PEARL-AC
 
 LATENT_CONTEXT_METHOD: Final[dict[str, str]] = {"hipmdp_ac": "HiP-MDP-AC", "pearl_ac": "PEARL-AC",
                                                 "hipmdp_ise": "HiP-MDP-ISE", "pearl_ise": "PEARL-ISE", "ours": "Ours"}
-"""Our variant → the paper's row (hipmdp_ise / pearl_ise: not built yet)."""
+"""Our variant → the paper's row."""
 
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ise.constants import (DISCRETE_TASKS, REPLANS_MEAN, REPLANS_SEM, SECONDS_COMPONENTS,
+from ise.constants import (DISCRETE_TASKS, ISE_LATENTS, REPLANS_MEAN, REPLANS_SEM, SECONDS_COMPONENTS,
                            SECONDS_PER_REPLAN, SUCCESS_RATE, TASKS)
 from ise.envs import get_spec, oracle_guess
 from ise.eval import paper
@@ -236,5 +236,25 @@ def latent_context_summary(results: dict[str, dict[str, dict]], tasks) -> dict:
                         raise ValueError(f"{v} and ours on {t} ran different seeds: their trials do not pair")
                     pairs[t] = paired_difference(r[t]["replans"][:n], ours[t]["replans"][:n])
                 out["paired_vs_ours"][v] = pairs
+    for ise_v, ac_v in ISE_LATENTS.items():  # the paper's second claim: each -ISE needs fewer replans than its -AC
+        if ise_v in out and ac_v in out and all(t in ours for t in tasks):
+            out.setdefault("ise_vs_ac", {})[ise_v] = ise_minus_ac(results[ise_v], results[ac_v], ours, tasks)
     return out
+
+
+def ise_minus_ac(ise: dict, ac: dict, ours: dict, tasks) -> dict:
+    """-ISE − -AC: per task paired over their common trials, and overall as the difference of their
+    normalised replans, Σ_t (ise_t − ac_t) / ours_t / n_tasks, with the s.e. of that sum of the tasks'
+    independent paired means (ours' means taken as fixed), separated at 2 s.e."""
+    per_task, terms, var = {}, [], 0.0
+    for t in tasks:
+        n = min(len(ise[t]["replans"]), len(ac[t]["replans"]))
+        if ise[t]["seeds"][:n] != ac[t]["seeds"][:n]:
+            raise ValueError(f"the -ISE and -AC trials of {t} ran different seeds: they do not pair")
+        d = paired_difference(ise[t]["replans"][:n], ac[t]["replans"][:n])
+        per_task[t] = d
+        terms.append(d["mean"] / ours[t][REPLANS_MEAN])
+        var += (d["sem"] / ours[t][REPLANS_MEAN]) ** 2
+    mean, sem = float(np.mean(terms)), float(np.sqrt(var) / len(tasks))
+    return {"per_task": per_task, "normalised_difference": {"mean": mean, "sem": sem, "separated": bool(abs(mean) > 2 * sem)}}
 

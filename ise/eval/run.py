@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from ise.action import check_fitted_data
+from ise.constants import ISE_LATENTS
 from ise.data.index import read_index
 from ise.eval.cache import policy_setting, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
@@ -28,14 +29,22 @@ def evaluate_variants(p, action, paths: dict, state_root: Path, out: Path, tags:
     weights (the encode stage's), baselines, and optionally memo (the root of the plan and execution
     memo shared with other runs, :mod:`ise.planning.memo`). Returns the summary."""
     policies = [v for v in p.variants if v in BASELINE_ALGOS]  # bc / cql: no video model, their own setting
-    plans = [v for v in p.variants if v not in policies]
+    ise = [v for v in p.variants if v in ISE_LATENTS]  # video variants that also read a trained policy
+    plans = [v for v in p.variants if v not in policies and v not in ise]
     t0 = time.perf_counter()
     check = calibration_check(Path(paths["raw"]))
     summaries = {}
-    if plans:
+    if plans or ise:
         setting = video_setting(p, action, Path(paths["models"]), paths["weights"])
+    if plans:
         summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, with_memo(paths, setting),
                                       state_dir(state_root, setting), out, tags))
+    if ise:  # their trials are kept apart, also keyed by the policies: retraining one reruns only these
+        latent = policy_setting(p.model_copy(update={"variants": ise}), sorted({ISE_LATENTS[v] for v in ise}),
+                                Path(paths["baselines"]))
+        ise_setting = {**setting, "latent_policies": latent["policies"]}
+        summaries.update(evaluate_all(p.model_copy(update={"variants": ise}), action, with_memo(paths, setting),
+                                      state_dir(state_root, ise_setting), out, tags))
     if policies:
         state = state_dir(state_root, policy_setting(p, policies, Path(paths["baselines"])))
         summaries.update(evaluate_all(p.model_copy(update={"variants": policies}), action, paths, state, out, tags))

@@ -408,5 +408,11 @@ def latent_context_markdown(table: dict, tasks) -> str:
     for v, pairs in table["paired_vs_ours"].items():
         cells = [f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}" for d in (pairs[t] for t in tasks)]
         lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − Ours (paired) | " + " | ".join(cells) + " | |")
+    for v, d in table.get("ise_vs_ac", {}).items():
+        cells = [f"{x['mean']:+.2f} ± {x['sem']:.2f}{' *' if x['separated'] else ''}" for x in (d["per_task"][t] for t in tasks)]
+        o = d["normalised_difference"]
+        ac = paper.LATENT_CONTEXT_METHOD[v].replace("-ISE", "-AC")
+        lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − {ac} (paired) | " + " | ".join(cells)
+                     + f" | {o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''} |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)

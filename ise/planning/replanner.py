@@ -46,13 +46,13 @@ class Variant:
 
     name: str
     n: int  # candidates per replan (after the first attempt)
-    belief: str  # "retrieval" | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature) | "context" (all earlier attempts)
+    belief: str  # "retrieval" | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature) | "context" (all earlier attempts) | "latent" (a latent-context baseline's latent, mapped)
     select: str  # "reject" | "attract" | "first" | "policy" (bc / cql: no plan, see ise/baselines/policy.py)
 
     @property
     def reads_interactions(self) -> bool:
         """Whether its belief update reads the failed interaction videos B_I."""
-        return self.belief in ("retrieval", "refine")
+        return self.belief in ("retrieval", "refine", "latent")
 
 
 VARIANTS: dict[str, tuple[str, str]] = {
@@ -68,6 +68,10 @@ VARIANTS: dict[str, tuple[str, str]] = {
     # the latent-context baselines (issue 25): a trained policy on (first frame, latent of every earlier attempt)
     "pearl_ac": ("context", "policy"),
     "hipmdp_ac": ("context", "policy"),
+    # their -ISE forms (the paper's PEARL-ISE, HiP-MDP-ISE): ISE with that latent, mapped into the
+    # state-embedding space, in place of the Retrieval Module (ise.baselines.latent.LatentEmbedding)
+    "pearl_ise": ("latent", "reject"),
+    "hipmdp_ise": ("latent", "reject"),
 }
 """Variant → (belief, select); those that select among candidates use n_candidates, the others 1."""
 
@@ -94,6 +98,7 @@ class TaskContext:
     kernel: object  # rejection / attraction kernel over float videos
     calibration: dict | None = None  # the Action Module's constants (None: loaded at each decode)
     memo: object = None  # ise.planning.memo.Memo shared with other runs of the same setting, or None
+    latents: dict | None = None  # -ISE variant name → its LatentEmbedding (ise.baselines.latent), where run
 
 
 def _seed(*parts: int) -> int:
@@ -118,6 +123,7 @@ class _Trial:
     def __init__(self, v: Variant):
         self.v = v
         self.failed_plans, self.failed_videos, self.failed_clips = [], [], []
+        self.failed_context: list[tuple] = []  # "latent": (guess, the policy's feature of the video) per failure
         self.attempts, self.videos = [], []
         self.solved_at = None
 
@@ -134,6 +140,8 @@ class _Trial:
             self.failed_videos.append(a.step.rollout.frames)
         elif self.v.belief == "refine":
             self.failed_clips.append(ctx.planner.to_model_video(a.step.rollout.frames))
+        elif self.v.belief == "latent":
+            self.failed_context.append((a.step.guess, latent_of(ctx, self.v).history(a.step.rollout.frames)))
 
     def result(self, seed: int, hidden, max_attempts: int) -> dict:
         return {"seed": seed, "hidden": _py(hidden), "solved": self.solved_at is not None,
@@ -165,7 +173,22 @@ def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rn
         info["refine_loss"] = [losses[0], losses[-1]] if losses else []
         sec["refine"] = time.perf_counter() - t0
         return states, None
+    if t.v.belief == "latent":  # every candidate conditioned on the one mapped latent (they differ by noise)
+        t0 = time.perf_counter()
+        lat = latent_of(ctx, t.v)
+        state = lat.embed(lat.frame_feature(scene.rgb), t.failed_context)
+        sec["retrieve"] = time.perf_counter() - t0
+        return np.repeat(state[None], n, axis=0), None
     return None, None
+
+
+def latent_of(ctx: TaskContext, v: Variant):
+    """The LatentEmbedding of -ISE variant ``v`` in ``ctx``, with a clear error where it was not built."""
+    got = (ctx.latents or {}).get(v.name)
+    if got is None:
+        raise ValueError(f"variant {v.name!r} needs its latent map in TaskContext.latents (built by "
+                         "ise.baselines.policy.build_latent_embedding from the trained latent-context policy)")
+    return got
 
 
 def _select(ctx: TaskContext, scene, v: Variant, cand: np.ndarray, t: _Trial, target_row, has_states: bool,

@@ -42,3 +42,19 @@ def test_trials_of_other_seeds_do_not_pair():
                "hipmdp_ac": {"push_bar": _rec([3, 4], seeds=[5, 6]), "open_box": _rec([3, 4])}}
     with pytest.raises(ValueError, match="different seeds"):
         latent_context_summary(results, TASKS)
+
+
+def test_each_ise_row_is_paired_with_its_ac_row_per_task_and_overall():
+    ours = {"push_bar": _rec([2, 3, 4, 3]), "open_box": _rec([1, 1, 0, 2])}
+    results = {"ours": ours, "pearl_ac": {"push_bar": _rec([8, 9, 13, 10]), "open_box": _rec([1, 1, 2, 2])},
+               "pearl_ise": {"push_bar": _rec([4, 5, 5, 6]), "open_box": _rec([1, 2, 1, 2])}}
+    table = latent_context_summary(results, TASKS)
+    d = table["ise_vs_ac"]["pearl_ise"]
+    assert set(table["ise_vs_ac"]) == {"pearl_ise"}  # hipmdp's rows were not run
+    assert d["per_task"]["push_bar"]["mean"] == pytest.approx(-5.0) and d["per_task"]["open_box"]["mean"] == 0.0
+    # overall: the difference of the normalised rows, (−5 / 3 + 0 / 1) / 2, its s.e. from the tasks' paired s.e.
+    assert d["normalised_difference"]["mean"] == pytest.approx((-5.0 / 3.0) / 2)
+    assert d["normalised_difference"]["mean"] == pytest.approx(table["normalised"]["pearl_ise"] - table["normalised"]["pearl_ac"])
+    se = ((d["per_task"]["push_bar"]["sem"] / 3.0) ** 2 + (d["per_task"]["open_box"]["sem"] / 1.0) ** 2) ** 0.5 / 2
+    assert d["normalised_difference"]["sem"] == pytest.approx(se)
+    assert "| PEARL-ISE − PEARL-AC (paired) | -5.00 ± " in latent_context_markdown(table, TASKS)

@@ -241,6 +241,78 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
         ctx.env.close()
 
 
+@pytest.fixture(scope="module")
+def latent_policies(tiny_data, tmp_path_factory):
+    """PEARL-AC and HiP-MDP-AC, tiny, trained on the tiny real collection's open box (the baselines' code)."""
+    from ise.baselines.train import train_all
+    from ise.params import BaselinesParams
+
+    tiny = BaselinesParams(algos=["pearl_ac", "hipmdp_ac"], tasks=["open_box"], frame_dim=2, n_steps=20,
+                           n_steps_per_epoch=10, batch_size=8, hidden_units=[16], n_contexts=2, infer_steps=5)
+    out = tmp_path_factory.mktemp("latent_policies")
+    train_all(tiny, tiny_data["raw"], tiny_data["emb"], out, 8, tracking=False)
+    return {"baselines": out, "embeddings": tiny_data["emb"], "weights": None, "raw": tiny_data["raw"]}
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("name", ["pearl_ise", "hipmdp_ise"])
+def test_an_ise_variant_plans_on_the_mapped_latent_of_its_earlier_attempts_only(latent_policies, name):
+    """-ISE (issue 25): the latent-context policy's latent of the trial's failures so far, mapped by the map
+    fitted on the training objects, conditions every candidate in place of retrieval; rejection as ours."""
+        from ise.baselines.policy import build_latent_embedding
+    from ise.constants import ISE_LATENTS
+    from ise.data.datamodule import model_states
+    from ise.data.embeddings import load_embeddings
+    from ise.data.index import read_index
+    from ise.encoders import make_encoder
+    from ise.envs import make_env
+    from ise.params import ActionParams, BaselinesParams, EvaluateParams
+    from ise.planning.planner import Planner
+    from ise.planning.replanner import TaskContext, run_trial
+    from ise.planning.retrieval import Retriever
+
+    paths = latent_policies
+    emb = load_embeddings(paths["embeddings"] / "pixels" / "open_box.npz")
+    index = read_index(paths["raw"] / "index.parquet")
+    rows = index[index["task"] == "open_box"].reset_index(drop=True)
+    states = model_states(emb, "pca")
+    lat = build_latent_embedding(ISE_LATENTS[name], "open_box", paths, rows, states)
+    n_train = int((np.asarray(emb["object_split"]) == "train").sum())
+    assert lat.fit["n_objects"] == n_train and lat.weights.shape == (BaselinesParams().latent_dim + 1, 4)  # [z | 1] -> k
+    assert lat.fit["r2"] <= 1.0 + 1e-9
+    with pytest.raises(ValueError, match="has no latent"):
+        build_latent_embedding("bc", "open_box", paths, rows, states)
+
+    seen = []
+    embed = lat.embed
+
+    def spy(frame_feature, past):  # the real map, its inputs and outputs recorded
+        out = embed(frame_feature, past)
+        seen.append(([g for g, _ in past], out))
+        return out
+
+    lat.embed = spy
+    enc = make_encoder("pixels")
+    ctx = TaskContext("open_box", make_env("open_box", image_size=64), _RecordingPlanner(Planner(_tiny_module(), None, bf16=False)),
+                      Retriever(emb, enc, states), states, np.zeros((len(states), 8, 3, 16, 16), np.float32), ActionParams(),
+                      pixel_l2, latents={name: lat})
+    try:
+        res = run_trial(ctx, variant(name), EvaluateParams(max_attempts=4, match_layout=False), 200_000, "lift")
+        att = res["attempts"]
+        assert len(att) >= 2  # this seed's first attempt fails: the latent is read
+        guesses = [a["guess"] for a in att]
+        assert [g for g, _ in seen] == [guesses[:k] for k in range(1, len(att))]  # attempt k: the k before it
+        for k, (_, state) in enumerate(seen, start=1):
+            st = ctx.planner.calls[k]["states"]
+            assert st.shape == (2, 4) and np.allclose(st, state[None])  # both candidates, the one mapped latent
+            assert att[k]["n_candidates"] == 2 and "reject_score" in att[k]
+        del ctx.latents[name]
+        with pytest.raises(ValueError, match="needs its latent map"):
+            run_trial(ctx, variant(name), EvaluateParams(max_attempts=2, match_layout=False), 200_000, "lift")
+    finally:
+        ctx.env.close()
+
+
 @pytest.mark.sim
 def test_the_masked_and_feature_kernels_reject_within_the_trials_scene():
     """masked_l2 compares only the task object's region of the trial's own scene (first-frame mask,
