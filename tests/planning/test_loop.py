@@ -259,7 +259,7 @@ def latent_policies(tiny_data, tmp_path_factory):
 def test_an_ise_variant_plans_on_the_mapped_latent_of_its_earlier_attempts_only(latent_policies, name):
     """-ISE (issue 25): the latent-context policy's latent of the trial's failures so far, mapped by the map
     fitted on the training objects, conditions every candidate in place of retrieval; rejection as ours."""
-        from ise.baselines.policy import build_latent_embedding
+    from ise.baselines.policy import build_latent_embedding
     from ise.constants import ISE_LATENTS
     from ise.data.datamodule import model_states
     from ise.data.embeddings import load_embeddings
