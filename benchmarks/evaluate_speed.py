@@ -179,7 +179,14 @@ def main(argv: list[str] | None = None) -> None:
     paths = {"models": args.models, "embeddings": args.embeddings, "raw": args.raw,
              "weights": load_section(args.params, "encode").weights}
     _init_worker(paths, p, action)  # one torch / OpenCV thread, as in an evaluation worker
+    # the old loop knows the video variants of retrieval, refinement and the null embedding only
+    old_kinds = ("retrieval", "refine", "none")
     variants = [variant(name, p.n_candidates) for name in (args.variants or p.variants)]
+    unknown = [v.name for v in variants if v.belief not in old_kinds]
+    if args.variants and unknown:
+        raise SystemExit(f"--variants {unknown}: the old loop has no such variant (it predates policies and -ISE)")
+    variants = [v for v in variants if v.belief in old_kinds]
+    p = p.model_copy(update={"variants": [v.name for v in variants]})
     tasks = args.tasks or list(p.tasks)
 
     wall = {"old": 0.0, "new": 0.0}

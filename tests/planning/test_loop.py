@@ -393,7 +393,8 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
     ctx = _tiny_context(task)
     # the old loop predates match_layout and refine_shared (it refines one draw per candidate)
     p = EvaluateParams(max_attempts=4, refine_steps=2, match_layout=False, refine_shared=False)
-    variants = [variant(name) for name, (_, select) in VARIANTS.items() if select != "policy"]
+    # the old loop predates the policies and the -ISE variants' latent belief
+    variants = [variant(name) for name, (belief, select) in VARIANTS.items() if select != "policy" and belief != "latent"]
     try:
         for seed in (200_000, 200_001):
             hidden = eval_hidden(task, seed)
