@@ -124,6 +124,7 @@ class _Trial:
         self.v = v
         self.failed_plans, self.failed_videos, self.failed_clips = [], [], []
         self.failed_context: list[tuple] = []  # "latent": (guess, the policy's feature of the video) per failure
+        self.frame_feature = None  # "latent": the policy's feature of the trial's first frame, computed once
         self.attempts, self.videos = [], []
         self.solved_at = None
 
@@ -176,7 +177,9 @@ def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rn
     if t.v.belief == "latent":  # every candidate conditioned on the one mapped latent (they differ by noise)
         t0 = time.perf_counter()
         lat = latent_of(ctx, t.v)
-        state = lat.embed(lat.frame_feature(scene.rgb), t.failed_context)
+        if t.frame_feature is None:
+            t.frame_feature = lat.frame_feature(scene.rgb)
+        state = lat.embed(t.frame_feature, t.failed_context)
         sec["retrieve"] = time.perf_counter() - t0
         return np.repeat(state[None], n, axis=0), None
     return None, None

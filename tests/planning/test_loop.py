@@ -259,6 +259,7 @@ def latent_policies(tiny_data, tmp_path_factory):
 def test_an_ise_variant_plans_on_the_mapped_latent_of_its_earlier_attempts_only(latent_policies, name):
     """-ISE (issue 25): the latent-context policy's latent of the trial's failures so far, mapped by the map
     fitted on the training objects, conditions every candidate in place of retrieval; rejection as ours."""
+    from ise.baselines.latent import fit_latent_map
     from ise.baselines.policy import build_latent_embedding
     from ise.constants import ISE_LATENTS
     from ise.data.datamodule import model_states
@@ -279,7 +280,9 @@ def test_an_ise_variant_plans_on_the_mapped_latent_of_its_earlier_attempts_only(
     lat = build_latent_embedding(ISE_LATENTS[name], "open_box", paths, rows, states)
     n_train = int((np.asarray(emb["object_split"]) == "train").sum())
     assert lat.fit["n_objects"] == n_train and lat.weights.shape == (BaselinesParams().latent_dim + 1, 4)  # [z | 1] -> k
-    assert lat.fit["r2"] <= 1.0 + 1e-9
+    # the ridge only shrinks: a weaker one fits the training objects at least as well (tiny data: more
+    # latent dimensions than objects, so none at all would leave the normal equations singular)
+    assert fit_latent_map(lat.policy, rows, emb, states, ridge=1e-6).fit["r2"] >= lat.fit["r2"] - 1e-9
     with pytest.raises(ValueError, match="has no latent"):
         build_latent_embedding("bc", "open_box", paths, rows, states)
 
