@@ -24,12 +24,13 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro data-scale triple-faucet door test bench ui clean
+.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans door test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
 	@echo "make data-scale the data-scale ablation (experiments/data_scale/dvc.yaml), then the report"
 	@echo "make triple-faucet  three faucets in sequence, retrieval over dataset sizes (experiments/triple_faucet/dvc.yaml), then the report"
+	@echo "make appearance-replans  ours vs avdc replanning on an unseen object appearance (experiments/appearance/dvc.yaml), then the report"
 	@echo "make door           the push-or-pull door: its videos and its Action Module's fit (experiments/door/dvc.yaml)"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
@@ -80,6 +81,12 @@ data-scale: venv check-egl
 # Three faucets in sequence (params triple_faucet, issue 23): its own pipeline as data-scale's, then the report.
 triple-faucet: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/triple_faucet/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
+
+# Ours vs avdc replanning on an unseen appearance (params appearance_replans, issue 23): its own pipeline,
+# downstream of the default one (it pairs with the evaluate stage's trials), then the report.
+appearance-replans: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/appearance/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # The push-or-pull door (params door, issue 24 part 2): its own pipeline; the report does not read it yet.

@@ -213,6 +213,14 @@ appearance:             # retrieval under an unseen object appearance (issue 23)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   mlflow_experiment: appearance
 
+appearance_replans:     # ours vs avdc replanning on an unseen object appearance (issue 23): its own pipeline (experiments/appearance/dvc.yaml), run by `make appearance-replans`
+  variants: [ours, avdc]  # video variants; beside them the evaluate stage's trials of the same variants (default appearance), paired by seed
+  appearance: randomized  # evaluate.appearance of these trials (every other evaluate setting as it is)
+  n_trials: 30          # T per (variant, task): Table 1's trials 0 .. T-1
+  tasks: null           # null: evaluate.tasks
+  gif_trials: 1
+  mlflow_experiment: appearance
+
 door:                   # the push-or-pull door (issue 24 part 2): its own pipeline (experiments/door/dvc.yaml), run by `make door`
   layouts: 5            # training layouts x 2 modes = objects, one failure + one success each: 20 videos (10 / 10, the paper's)
   heldout_layouts: 10   # more layouts collected the same way, split test: the Action Module is measured on them

@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic.fields import FieldInfo
 
-from ise.constants import TASKS, AnyTask, Appearance, Background, Task
+from ise.constants import ISE_LATENTS, TASKS, AnyTask, Appearance, Background, Task
 
 __all__ = [
     "SECTIONS",
@@ -781,6 +781,39 @@ class AppearanceParams(SectionModel):
     mlflow_experiment: str = Field("appearance", min_length=1)
     """MLflow experiment of the measurement's run."""
 
+
+@section("appearance_replans")
+class AppearanceReplansParams(SectionModel):
+    """Replanning with the task object in an unseen appearance (issue 23 part 3, beyond the paper's
+    retrieval table): Table 1's trials (`evaluate.seed_start` + i, the same θ) of `variants` with
+    `evaluate.appearance` set to `appearance` and every other evaluate setting as it is, the retrieval
+    against the training videos (all in the default appearance); beside them the evaluate stage's
+    trials of the same variants (`reports/eval`, the default appearance), paired by seed. A pipeline of
+    its own (`experiments/appearance/dvc.yaml`, `make appearance-replans`), not part of the default
+    `dvc repro`; the report adds it to `reports/tables/appendix.*` where its results exist."""
+
+    variants: list[Variant] = Field(default_factory=lambda: ["ours", "avdc"], min_length=1)
+    """Video variants to run (no policy baselines: they decide from the state, not from pixels)."""
+    appearance: Appearance = "randomized"
+    """The scenes' object appearance (`ise.constants.APPEARANCES`; not `default`: that is Table 1)."""
+    n_trials: int = Field(30, ge=2)
+    """T per (variant, task): trials 0 … T − 1 of Table 1 (its T must be at least this for the pairing)."""
+    tasks: list[Task] | None = None
+    """Tasks (null: `evaluate.tasks`)."""
+    gif_trials: int = Field(1, ge=0)
+    """Trials per (variant, task) with GIFs in MLflow."""
+    mlflow_experiment: str = Field("appearance", min_length=1)
+    """MLflow experiment of its runs (tagged `sweep` = appearance, `point` = the appearance)."""
+
+    @model_validator(mode="after")
+    def _video_variants(self):
+        bad = [v for v in self.variants if v in BASELINE_ALGOS or v in ISE_LATENTS]
+        if bad:
+            raise ValueError(f"variants takes video variants without a trained policy, got {bad}: the policy "
+                             "baselines decide from the state, not from pixels")
+        if self.appearance == "default":
+            raise ValueError("appearance: default is Table 1 itself; set an unseen one (randomized)")
+        return self
 
 
 @section("triple_faucet")

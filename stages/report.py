@@ -20,8 +20,10 @@ results (`--data-scale`, written by `make data-scale`: experiments/data_scale/dv
 `data_scale` where they exist: read, not a declared dep, so that the default pipeline never runs that
 pipeline (`make data-scale` reruns this stage after it). The appendix experiments (`--appearance`, the
 `appearance` stage's summary; `--triple-faucet`, the triple-faucet pipeline's, written by `make
-triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the data-scale results are)
-give `<out>/appendix.md` and `<out>/appendix.json` (keys `appearance`, `triple_faucet`).
+triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the data-scale results are;
+`--appearance-replans`, ours and avdc replanning on the unseen appearance, written by `make
+appearance-replans`: experiments/appearance/dvc.yaml, read likewise) give `<out>/appendix.md` and
+`<out>/appendix.json` (keys `latent_context`, `appearance`, `triple_faucet`, `appearance_replans`).
 """
 
 from __future__ import annotations
@@ -53,6 +55,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the appearance stage's summary (the appendix's table; skipped with a warning where absent)")
     parser.add_argument("--triple-faucet", default="reports/triple_faucet/summary.json",
                         help="the triple-faucet pipeline's summary (`make triple-faucet`; absent: 'not run')")
+    parser.add_argument("--appearance-replans", default="reports/appearance_replans/summary.json",
+                        help="the unseen-appearance replans' summary (`make appearance-replans`; absent: 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -104,7 +108,8 @@ def main(argv: list[str] | None = None) -> None:
         for label, cell in sw["points"].items():
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
-    write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks)
+    write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks,
+                   Path(args.appearance_replans))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -113,7 +118,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
-                   tasks=TASKS) -> None:
+                   tasks=TASKS, appearance_replans_summary: Path | None = None) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
     md, data = ["# Appendix experiments", ""], {}
     if eval_dir is not None:  # the latent-context baselines beside ours: evaluate variants on Table 1's trials
@@ -127,6 +132,16 @@ def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: P
     else:
         log.warning("%s not found: no unseen-appearance table (run `dvc repro appearance`)", appearance_summary)
         md.append(f"Unseen appearance: not run ({appearance_summary} absent: `dvc repro appearance`).\n")
+    if appearance_replans_summary is not None:  # read, not a declared dep: its pipeline is not the default one
+        if appearance_replans_summary.exists():
+            summary = json.loads(appearance_replans_summary.read_text())
+            md.append(tables.appearance_replans_markdown(summary))
+            data["appearance_replans"] = summary
+        else:
+            log.warning("%s not found: no unseen-appearance replans (run `make appearance-replans`)",
+                        appearance_replans_summary)
+            md.append(f"Replanning on an unseen appearance: not run ({appearance_replans_summary} absent: "
+                      "`make appearance-replans`).\n")
     if triple_faucet_summary.exists():  # read, not a declared dep: its pipeline is not the default one
         summary = json.loads(triple_faucet_summary.read_text())
         md.append(tables.triple_faucet_markdown(summary))

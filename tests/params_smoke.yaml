@@ -188,6 +188,14 @@ appearance:
   tasks: [push_bar, open_box]
   mlflow_experiment: appearance-smoke
 
+appearance_replans:
+  variants: [ours, avdc]
+  appearance: randomized
+  n_trials: 2
+  tasks: null
+  gif_trials: 1
+  mlflow_experiment: appearance_replans-smoke
+
 triple_faucet:
   layouts: 1
   sizes: [2, 8]

@@ -68,9 +68,10 @@ def _script(stage: str) -> str:
     return "stages/sweep.py" if stage.startswith("sweep_") else f"stages/{stage}.py"
 
 
-PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml", "experiments/door/dvc.yaml")
-"""The default pipeline, the data-scale ablation's, the triple faucet's and the door's (their stages run from the
-repository root)."""
+PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml", "experiments/door/dvc.yaml",
+             "experiments/appearance/dvc.yaml")
+"""The default pipeline, the data-scale ablation's, the triple faucet's, the door's and the unseen-appearance
+replans' (their stages run from the repository root)."""
 
 
 def _stages(file: str = "dvc.yaml") -> dict:

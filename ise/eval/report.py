@@ -22,6 +22,7 @@ from ise.constants import (DISCRETE_TASKS, ISE_LATENTS, REPLANS_MEAN, REPLANS_SE
 from ise.envs import get_spec, oracle_guess
 from ise.eval import paper
 from ise.eval.metrics import paired_difference
+from ise.stats import mean_sem
                                           # time per replan, execution left out, like the paper's total
 
 MISSING = "–"
@@ -258,3 +259,52 @@ def ise_minus_ac(ise: dict, ac: dict, ours: dict, tasks) -> dict:
     mean, sem = float(np.mean(terms)), float(np.sqrt(var) / len(tasks))
     return {"per_task": per_task, "normalised_difference": {"mean": mean, "sem": sem, "separated": bool(abs(mean) > 2 * sem)}}
 
+
+
+def _pair(a: dict, b: dict, what: str) -> dict:
+    """a − b paired over their common first trials (two `reports/eval`-style records of one task)."""
+    n = min(len(a["replans"]), len(b["replans"]))
+    if a["seeds"][:n] != b["seeds"][:n]:
+        raise ValueError(f"{what} ran different seeds: their trials do not pair")
+    return paired_difference(a["replans"][:n], b["replans"][:n])
+
+
+def _cell(record: dict, n: int) -> dict:
+    """Replans mean ± s.e. and success rate over a record's first ``n`` trials."""
+    replans, solved = record["replans"][:n], record["solved"][:n]
+    mean, sem = mean_sem(replans)
+    return {REPLANS_MEAN: mean, REPLANS_SEM: sem, "n_trials": len(replans), SUCCESS_RATE: float(np.mean(solved))}
+
+
+def appearance_replans_summary(unseen: dict[str, dict[str, dict]], seen: dict[str, dict[str, dict]],
+                               variants: Sequence[str], tasks: Sequence[str], appearance: str) -> dict:
+    """Replanning on an unseen object appearance beside the default one (``reports/tables/appendix.json``'s
+    ``appearance_replans``). ``unseen`` / ``seen``: variant → task → the evaluate-style record of the
+    unseen-appearance trials and of the evaluate stage's (Table 1's) trials on the same seeds and θ.
+    Returns {variant → {"unseen" | "seen" → {task → cell}, "unseen_minus_seen" → {task → paired}}}, with
+    the seen cells over the same first T trials as the unseen ones, and where both avdc and ours ran,
+    "avdc_minus_ours" → {"unseen" | "seen" → {task → paired}} (Table 1's comparison, on each appearance)."""
+    out: dict = {"appearance": appearance, "variants": list(variants), "tasks": list(tasks), "missing_seen": [],
+                 "max_replans": max(unseen[v][t]["max_attempts"] for v in variants for t in tasks) - 1}
+    for v in variants:
+        row: dict = {"unseen": {}, "seen": {}, "unseen_minus_seen": {}}
+        for t in tasks:
+            u = unseen[v][t]
+            row["unseen"][t] = _cell(u, len(u["replans"]))
+            s = seen.get(v, {}).get(t)
+            if s is None:
+                out["missing_seen"].append(f"{v}/{t}.json")
+                continue
+            if len(s["replans"]) < len(u["replans"]):
+                raise ValueError(f"the evaluate stage's {v} on {t} ran {len(s['replans'])} trials, fewer than the "
+                                 f"{len(u['replans'])} unseen-appearance trials: raise evaluate.n_trials_by_variant.{v} "
+                                 "or lower appearance_replans.n_trials")
+            row["seen"][t] = _cell(s, len(u["replans"]))
+            row["unseen_minus_seen"][t] = _pair(u, s, f"{v} on {t} (unseen vs the evaluate stage's)")
+        out[v] = row
+    if "avdc" in variants and "ours" in variants:
+        out["avdc_minus_ours"] = {
+            "unseen": {t: _pair(unseen["avdc"][t], unseen["ours"][t], f"avdc and ours on {t}") for t in tasks},
+            "seen": {t: _pair(seen["avdc"][t], seen["ours"][t], f"the evaluate stage's avdc and ours on {t}")
+                     for t in tasks if t in seen.get("avdc", {}) and t in seen.get("ours", {})}}
+    return out

@@ -416,3 +416,33 @@ def latent_context_markdown(table: dict, tasks) -> str:
                      + f" | {o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''} |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)
+
+
+def appearance_replans_markdown(summary: dict) -> str:
+    """The appendix's unseen-appearance replanning table: replans (± s.e., T) per variant on the unseen
+    and on the default appearance (the same trials), unseen − seen and avdc − ours, paired by seed."""
+    tasks, variants = summary["tasks"], summary["variants"]
+    lines = ["## Replanning on an unseen object appearance", "",
+             f"Replans until success (max {summary['max_replans']}), Table 1's trials (same seeds and θ) with the task object "
+             f"`{summary['appearance']}` (a colour no training video has; dynamics unchanged) against the same trials "
+             "in the default appearance (the evaluate stage's); the retrieval database, model and Action Module are "
+             "the default pipeline's. Beyond the paper, which measures retrieval only.", "",
+             "| | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+
+    def diff(d):
+        return f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}"
+
+    for v in variants:
+        for row, label in (("unseen", "unseen"), ("seen", "default")):
+            cells = [(lambda c: f"{c[REPLANS_MEAN]:.2f} ± {c[REPLANS_SEM]:.2f} (T = {c['n_trials']})")(summary[v][row][t])
+                     if t in summary[v][row] else "–" for t in tasks]
+            lines.append(f"| {v}, {label} | " + " | ".join(cells) + " |")
+        cells = [diff(summary[v]["unseen_minus_seen"][t]) if t in summary[v]["unseen_minus_seen"] else "–" for t in tasks]
+        lines.append(f"| {v}: unseen − default (paired) | " + " | ".join(cells) + " |")
+    for row, label in (("unseen", "unseen"), ("seen", "default")):
+        pairs = summary.get("avdc_minus_ours", {}).get(row)
+        if pairs:
+            lines.append(f"| avdc − ours, {label} (paired) | " + " | ".join(diff(pairs[t]) if t in pairs else "–"
+                                                                          for t in tasks) + " |")
+    lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    return "\n".join(lines)

@@ -215,6 +215,34 @@ def test_collect_then_encode(tmp_path):
     tagged = client.search_runs([sweep_exp], "tags.sweep = 'n_candidates'")
     assert {r.data.tags["point"] for r in tagged} == {"1", "2"} and all(r.info.status == "FINISHED" for r in tagged)
 
+    # replanning on an unseen appearance (experiments/appearance/dvc.yaml): Table 1's first trials with the task
+    # object recoloured, paired by seed with the evaluate stage's default-appearance trials
+    def appearance_replans(seen=tmp_path / "eval", check=True):
+        return _run(["stages/appearance_replans.py", "--params", "tests/params_smoke.yaml", "--models", str(models),
+                     "--embeddings", str(emb), "--raw", str(raw), "--seen", str(seen), "--state",
+                     str(tmp_path / "appearance_state"), "--out", str(tmp_path / "appearance_replans")], tmp_path, check)
+
+    refused = appearance_replans(seen=tmp_path / "no_eval", check=False)  # nothing to pair with: refused first
+    assert refused.returncode != 0 and "Run the evaluate stage first" in refused.stderr
+    assert not (tmp_path / "appearance_state").exists()
+    appearance_replans()
+    ar = json.loads((tmp_path / "appearance_replans" / "summary.json").read_text())
+    (ar_state,) = (tmp_path / "appearance_state").iterdir()
+    assert json.loads((ar_state / "params.json").read_text())["appearance"] == "randomized"
+    for task in ("open_box", "push_bar"):
+        for name in ("ours", "avdc"):
+            seen = json.loads((tmp_path / "eval" / name / f"{task}.json").read_text())
+            unseen = json.loads((tmp_path / "appearance_replans" / "eval" / name / f"{task}.json").read_text())
+            assert unseen["seeds"] == seen["seeds"][:2] and ar[name]["seen"][task]["n_trials"] == 2
+            d = ar[name]["unseen_minus_seen"][task]
+            assert d["n"] == 2 and d["mean"] == pytest.approx(np.mean(unseen["replans"]) - np.mean(seen["replans"][:2]))
+        assert ar["avdc_minus_ours"]["unseen"][task]["n"] == 2
+    appearance_replans()  # resumed: every trial is found finished, the summary is the same
+    assert json.loads((tmp_path / "appearance_replans" / "summary.json").read_text()) == ar
+    ar_runs = client.search_runs([client.get_experiment_by_name("appearance_replans-smoke").experiment_id],
+                                 "tags.sweep = 'appearance'")
+    assert ar_runs and {r.data.tags["point"] for r in ar_runs} == {"randomized"}
+
     # the data-scale pipeline (experiments/data_scale/dvc.yaml) on the tiny data: subset, encode, train (the
     # root stages' scripts on the subset; its baselines likewise, tested above), then its evaluation
     ds = tmp_path / "data_scale"
@@ -246,8 +274,11 @@ def test_collect_then_encode(tmp_path):
     _run(["stages/report.py", "--params", "tests/params_smoke.yaml", "--eval", str(tmp_path / "eval"),
           "--calibration", "reports/calibration/summary.json", "--conditioning", str(cond / "summary.json"),
           "--sweeps", str(sweeps), "--data-scale", str(ds / "reports"), "--figures", str(tmp_path / "figures"),
+          "--appearance-replans", str(tmp_path / "appearance_replans" / "summary.json"),
           "--out", str(tmp_path / "tables")], tmp_path)
     abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())
+    assert json.loads((tmp_path / "tables" / "appendix.json").read_text())["appearance_replans"] == ar
+    assert "## Replanning on an unseen object appearance" in (tmp_path / "tables" / "appendix.md").read_text()
     scale = abl["data_scale"]["points"]
     assert scale["ours 28%"]["status"] == "ok" and scale["ours 28%"]["against"] == "ours 100%"
     assert scale["ours 28%"]["push_bar"]["n_trials"] == 2 and "vs_against" in scale["ours 28%"]["push_bar"]
