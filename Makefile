@@ -24,13 +24,14 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans door test bench ui clean
+.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans noisy-backgrounds door test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
 	@echo "make data-scale the data-scale ablation (experiments/data_scale/dvc.yaml), then the report"
 	@echo "make triple-faucet  three faucets in sequence, retrieval over dataset sizes (experiments/triple_faucet/dvc.yaml), then the report"
 	@echo "make appearance-replans  ours vs avdc replanning on an unseen object appearance (experiments/appearance/dvc.yaml), then the report"
+	@echo "make noisy-backgrounds  replanning on noisy backgrounds by rejection distance (experiments/noisy/dvc.yaml), then the report"
 	@echo "make door           the push-or-pull door: its videos and its Action Module's fit (experiments/door/dvc.yaml)"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
@@ -87,6 +88,12 @@ triple-faucet: venv check-egl
 # downstream of the default one (it pairs with the evaluate stage's trials), then the report.
 appearance-replans: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/appearance/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
+
+# Replanning on noisy backgrounds by rejection distance (params noisy_backgrounds, issue 24): its own
+# pipeline, downstream of the default one, then the report.
+noisy-backgrounds: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/noisy/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # The push-or-pull door (params door, issue 24 part 2): its own pipeline; the report does not read it yet.

@@ -221,6 +221,15 @@ appearance_replans:     # ours vs avdc replanning on an unseen object appearance
   gif_trials: 1
   mlflow_experiment: appearance
 
+noisy_backgrounds:      # replanning on noisy backgrounds by rejection distance (issue 24): its own pipeline (experiments/noisy/dvc.yaml), run by `make noisy-backgrounds`
+  background: pixel_noise  # evaluate.background of these trials: pixel_noise | uniform_noise (the table and floor repainted per scene)
+  tasks: [slide_brick, open_box]  # the paper's two
+  distances: [none, l2, features, masked_l2, masked_features, dinov2]  # none: ours_no_rejection; else ours with that evaluate.reject_kernel (dinov2: needs evaluate.reject_weights)
+  beside: [avdc]        # video variants on the same noisy scenes
+  n_trials: 30          # T per (row, task): Table 1's trials 0 .. T-1
+  gif_trials: 1
+  mlflow_experiment: noisy_backgrounds
+
 door:                   # the push-or-pull door (issue 24 part 2): its own pipeline (experiments/door/dvc.yaml), run by `make door`
   layouts: 5            # training layouts x 2 modes = objects, one failure + one success each: 20 videos (10 / 10, the paper's)
   heldout_layouts: 10   # more layouts collected the same way, split test: the Action Module is measured on them

@@ -816,6 +816,47 @@ class AppearanceReplansParams(SectionModel):
         return self
 
 
+NOISY_DISTANCES = ("none", *REJECT_KERNELS)
+"""The noisy-background table's rows: `none` is ours without rejection (`ours_no_rejection`, one candidate),
+the others `ours` with that `evaluate.reject_kernel`."""
+
+
+@section("noisy_backgrounds")
+class NoisyBackgroundsParams(SectionModel):
+    """Replanning when pixels mislead (issue 24 part 1; the paper's appendix "noisy environments"): Table
+    1's trials 0 … T − 1 of `tasks` with `evaluate.background` set to `background` (the table and floor
+    repainted per scene; the object, the arm and the dynamics unchanged), `ours` once per rejection
+    distance and the variants `beside`, every other evaluate setting as it is. A pipeline of its own
+    (`experiments/noisy/dvc.yaml`, `make noisy-backgrounds`), not part of the default `dvc repro`; the
+    report adds it to `reports/tables/appendix.*` where its results exist."""
+
+    background: Background = "pixel_noise"
+    """The scenes' background (`ise.constants.BACKGROUNDS`; not `plain`: that is Table 1)."""
+    tasks: list[Task] = Field(default_factory=lambda: ["slide_brick", "open_box"], min_length=1)
+    """Tasks (the paper's two)."""
+    distances: list[Literal[NOISY_DISTANCES]] = Field(default_factory=lambda: list(NOISY_DISTANCES), min_length=1)
+    """Rejection distances, one row each (`dinov2` runs where `evaluate.reject_weights` load, else its row
+    says why not)."""
+    beside: list[Variant] = Field(default_factory=lambda: ["avdc"])
+    """Video variants run once on the same noisy scenes (no rejection distance of their own)."""
+    n_trials: int = Field(30, ge=2)
+    """T per (row, task)."""
+    gif_trials: int = Field(1, ge=0)
+    """Trials per (row, task) with GIFs in MLflow (the candidates on the noisy scene, then the execution)."""
+    mlflow_experiment: str = Field("noisy_backgrounds", min_length=1)
+    """MLflow experiment of its runs (tagged `sweep` = noisy_backgrounds, `point` = the row)."""
+
+    @model_validator(mode="after")
+    def _noisy_and_video(self):
+        if self.background == "plain":
+            raise ValueError("background: plain is Table 1 itself; set pixel_noise or uniform_noise")
+        bad = [v for v in self.beside if v in BASELINE_ALGOS or v in ISE_LATENTS or v in ("ours", "ours_no_rejection")]
+        if bad:
+            raise ValueError(f"beside takes video variants other than the rows' own (ours, ours_no_rejection) and "
+                             f"without a trained policy, got {bad}")
+        return self
+
+
 @section("triple_faucet")
 class TripleFaucetParams(SectionModel):
     """Retrieval on three faucets in sequence over dataset sizes (issue 23; the paper's appendix table,

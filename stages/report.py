@@ -22,8 +22,10 @@ pipeline (`make data-scale` reruns this stage after it). The appendix experiment
 `appearance` stage's summary; `--triple-faucet`, the triple-faucet pipeline's, written by `make
 triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the data-scale results are;
 `--appearance-replans`, ours and avdc replanning on the unseen appearance, written by `make
-appearance-replans`: experiments/appearance/dvc.yaml, read likewise) give `<out>/appendix.md` and
-`<out>/appendix.json` (keys `latent_context`, `appearance`, `triple_faucet`, `appearance_replans`).
+appearance-replans`: experiments/appearance/dvc.yaml; `--noisy-backgrounds`, replanning on noisy
+backgrounds by rejection distance, written by `make noisy-backgrounds`: experiments/noisy/dvc.yaml; both
+read likewise) give `<out>/appendix.md` and `<out>/appendix.json` (keys `latent_context`, `appearance`,
+`triple_faucet`, `appearance_replans`, `noisy_backgrounds` with `noisy_backgrounds_claims`).
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the triple-faucet pipeline's summary (`make triple-faucet`; absent: 'not run')")
     parser.add_argument("--appearance-replans", default="reports/appearance_replans/summary.json",
                         help="the unseen-appearance replans' summary (`make appearance-replans`; absent: 'not run')")
+    parser.add_argument("--noisy-backgrounds", default="reports/noisy_backgrounds/summary.json",
+                        help="the noisy-background replans' summary (`make noisy-backgrounds`; absent: 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -109,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
     write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks,
-                   Path(args.appearance_replans))
+                   Path(args.appearance_replans), Path(args.noisy_backgrounds))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -118,7 +122,8 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
-                   tasks=TASKS, appearance_replans_summary: Path | None = None) -> None:
+                   tasks=TASKS, appearance_replans_summary: Path | None = None,
+                   noisy_backgrounds_summary: Path | None = None) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
     md, data = ["# Appendix experiments", ""], {}
     if eval_dir is not None:  # the latent-context baselines beside ours: evaluate variants on Table 1's trials
@@ -142,6 +147,18 @@ def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: P
                         appearance_replans_summary)
             md.append(f"Replanning on an unseen appearance: not run ({appearance_replans_summary} absent: "
                       "`make appearance-replans`).\n")
+    if noisy_backgrounds_summary is not None:  # read, not a declared dep: its pipeline is not the default one
+        if noisy_backgrounds_summary.exists():
+            summary = json.loads(noisy_backgrounds_summary.read_text())
+            md.append(tables.noisy_backgrounds_markdown(summary))
+            data["noisy_backgrounds"] = summary["table"]  # {distance (and the variants beside) → {task → cell}}
+            data["noisy_backgrounds_claims"] = {k: summary[k] for k in ("background", "masking", "minus_none",
+                                                                        "not_run", "paper")}
+        else:
+            log.warning("%s not found: no noisy-background table (run `make noisy-backgrounds`)",
+                        noisy_backgrounds_summary)
+            md.append(f"Replanning on noisy backgrounds: not run ({noisy_backgrounds_summary} absent: "
+                      "`make noisy-backgrounds`).\n")
     if triple_faucet_summary.exists():  # read, not a declared dep: its pipeline is not the default one
         summary = json.loads(triple_faucet_summary.read_text())
         md.append(tables.triple_faucet_markdown(summary))

@@ -29,10 +29,9 @@ import os
 import time
 from pathlib import Path
 
-from ise.encoders import make_encoder
-from ise.encoders.base import WeightsNotFoundError
 from ise.eval.cache import policy_setting, setting_hash, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
+from ise.eval.run import rejection_weights_problem
 from ise.jsonl import read_jsonl
 from ise.params import BASELINE_ALGOS, EvaluateParams, ParamsError, load_section
 from ise.tracking import stop_on_sigterm
@@ -87,17 +86,6 @@ def reuse_trials(src: Path, dst: Path, variant: str, tasks: list[str], n_trials:
     return copied
 
 
-def _weights_problem(q) -> str | None:
-    """Why a `dinov2` rejection distance cannot run here (None: its weights, `evaluate.reject_weights`, load)."""
-    if q.reject_kernel != "dinov2":
-        return None
-    try:
-        make_encoder("dinov2", weights=q.reject_weights)
-    except WeightsNotFoundError as e:
-        return f"{e}\nFor this rejection distance set `evaluate.reject_weights` (not encode.weights, the retrieval encoder's)."
-    return None
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--params", default="params.yaml")
@@ -127,7 +115,7 @@ def main(argv: list[str] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     summary = {"axis": args.axis, "key": axis.key, "value": value, "variant": name, "default": default,
                "n_trials": q.n_trials, "tasks": list(q.tasks), "seed_start": q.seed_start}
-    problem = _weights_problem(q)
+    problem = rejection_weights_problem(q)
     if problem:
         log.warning("sweep %s point %s runs nothing: %s", args.axis, args.point, problem)
         summary.update(status="weights not present", detail=problem, results={})

@@ -196,6 +196,15 @@ appearance_replans:
   gif_trials: 1
   mlflow_experiment: appearance_replans-smoke
 
+noisy_backgrounds:
+  background: pixel_noise
+  tasks: [open_box]
+  distances: [none, l2, masked_l2, dinov2]
+  beside: [avdc]
+  n_trials: 2
+  gif_trials: 1
+  mlflow_experiment: noisy_backgrounds-smoke
+
 triple_faucet:
   layouts: 1
   sizes: [2, 8]

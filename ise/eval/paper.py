@@ -81,6 +81,21 @@ LATENT_CONTEXT_METHOD: Final[dict[str, str]] = {"hipmdp_ac": "HiP-MDP-AC", "pear
                                                 "hipmdp_ise": "HiP-MDP-ISE", "pearl_ise": "PEARL-ISE", "ours": "Ours"}
 """Our variant → the paper's row."""
 
+NOISY_BACKGROUNDS: Final[dict[str, dict[str, float]]] = {
+    "no rejection": {"slide_brick": 6.09, "open_box": 1.91},
+    "DINO": {"slide_brick": 5.56, "open_box": 1.65},
+    "L2": {"slide_brick": 4.89, "open_box": 1.79},
+    "Seg + DINO": {"slide_brick": 5.54, "open_box": 1.65},
+    "Seg + L2": {"slide_brick": 4.53, "open_box": 1.65},
+}
+"""Appendix "noisy environments": replans until success on slide brick and open box with randomly altered
+backgrounds, by rejection distance (no s.e. given)."""
+
+NOISY_DISTANCE_ROW: Final[dict[str, str]] = {"none": "no rejection", "l2": "L2", "masked_l2": "Seg + L2",
+                                             "dinov2": "DINO", "features": "DINO", "masked_features": "Seg + DINO"}
+"""Our rejection distance → the paper's row beside it (`features` / `masked_features`, the encode stage's
+offline features, stand in for DINO where no DINOv2 weights are present)."""
+
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {

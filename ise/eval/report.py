@@ -308,3 +308,39 @@ def appearance_replans_summary(unseen: dict[str, dict[str, dict]], seen: dict[st
             "seen": {t: _pair(seen["avdc"][t], seen["ours"][t], f"the evaluate stage's avdc and ours on {t}")
                      for t in tasks if t in seen.get("avdc", {}) and t in seen.get("ours", {})}}
     return out
+
+
+MASKED_PAIRS = (("masked_l2", "l2"), ("masked_features", "features"))
+"""The noisy-background claim "masking helps": each object-masked distance against its whole-frame one."""
+
+
+def noisy_backgrounds_summary(rows: dict[str, dict[str, dict] | str], beside: dict[str, dict[str, dict]],
+                              tasks: Sequence[str], background: str) -> dict:
+    """The noisy-background table (``reports/tables/appendix.json``'s ``noisy_backgrounds``). ``rows``:
+    rejection distance → task → the evaluate-style record of its trials, or a string saying why the row
+    did not run; ``beside``: variant → task → record on the same scenes. Returns {"table": {row → {task →
+    {replans_mean, replans_sem, n_trials, success_rate}}} (distances, then the variants beside),
+    "not_run": {row → why}, "masking": {"<masked> − <whole>" → {task → paired}} and "minus_none": {row →
+    {task → paired}} (a distance against no rejection), every pair over the same seeds, and the paper's
+    rows beside ours}."""
+    out: dict = {"background": background, "tasks": list(tasks), "rows": [*rows, *beside], "table": {},
+                 "not_run": {}, "masking": {}, "minus_none": {}, "paper": {}}
+    run = {d: r for d, r in rows.items() if not isinstance(r, str)}
+    for d, r in rows.items():
+        if isinstance(r, str):
+            out["not_run"][d] = r
+        else:
+            out["table"][d] = {t: _cell(r[t], len(r[t]["replans"])) for t in tasks}
+        ref = paper.NOISY_DISTANCE_ROW.get(d)
+        out["paper"][d] = {"row": ref, **paper.NOISY_BACKGROUNDS[ref]} if ref else None
+    for v, r in beside.items():
+        out["table"][v] = {t: _cell(r[t], len(r[t]["replans"])) for t in tasks}
+    for masked, whole in MASKED_PAIRS:
+        if masked in run and whole in run:
+            out["masking"][f"{masked} − {whole}"] = {t: _pair(run[masked][t], run[whole][t], f"{masked} and {whole} on {t}")
+                                                    for t in tasks}
+    if "none" in run:
+        for d, r in run.items():
+            if d != "none":
+                out["minus_none"][d] = {t: _pair(r[t], run["none"][t], f"{d} and no rejection on {t}") for t in tasks}
+    return out

@@ -1,6 +1,7 @@
 """What an evaluating stage does with its params: the video variants and the bc / cql policies in their
-own trial caches, then `summary.json`. Shared by the evaluate stage and the data-scale ablation's
-(`stages/evaluate.py`, `stages/data_scale.py`).
+own trial caches, then `summary.json`. Shared by the evaluate stage and the stages that
+rerun its trials in another setting (`stages/evaluate.py`, `stages/data_scale.py`, `stages/sweep.py`,
+`stages/appearance_replans.py`, `stages/noisy_backgrounds.py`).
 
 This module is not on a trial's path (nothing :data:`ise.eval.cache.VIDEO_TRIAL_CODE` reaches imports it).
 """
@@ -15,6 +16,8 @@ from pathlib import Path
 from ise.action import check_fitted_data
 from ise.constants import ISE_LATENTS
 from ise.data.index import read_index
+from ise.encoders import make_encoder
+from ise.encoders.base import WeightsNotFoundError
 from ise.eval.cache import policy_setting, state_dir, video_setting, with_memo
 from ise.eval.evaluate import evaluate_all
 from ise.params import BASELINE_ALGOS
@@ -67,3 +70,15 @@ def calibration_check(raw: Path) -> dict[str, str]:
             log.warning("the action calibration of %s was not fitted on %s: %s; refit it with "
                         "`python benchmarks/action.py --fit` (then commit ise/action/calibration.json)", task, raw, problem)
     return {t: problem or "ok" for t, problem in problems.items()}
+
+
+def rejection_weights_problem(p) -> str | None:
+    """Why a `dinov2` rejection distance cannot run here (None: its weights, `evaluate.reject_weights`,
+    load, or ``p`` uses another distance)."""
+    if p.reject_kernel != "dinov2":
+        return None
+    try:
+        make_encoder("dinov2", weights=p.reject_weights)
+    except WeightsNotFoundError as e:
+        return f"{e}\nFor this rejection distance set `evaluate.reject_weights` (not encode.weights, the retrieval encoder's)."
+    return None

@@ -446,3 +446,39 @@ def appearance_replans_markdown(summary: dict) -> str:
                                                                           for t in tasks) + " |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)
+
+
+def noisy_backgrounds_markdown(summary: dict) -> str:
+    """The appendix's noisy-background table: replans (± s.e., T) per rejection distance and task beside
+    the paper's row, then "masking helps" (masked − whole-frame, paired) and each distance − none."""
+    tasks = summary["tasks"]
+    lines = ["## Replanning on noisy backgrounds, by rejection distance", "",
+             f"Replans until success, Table 1's trials (same seeds and θ) with the background `{summary['background']}` "
+             "(the table and floor repainted per scene; object, arm and dynamics unchanged). `none`: ours without "
+             "rejection (one candidate); the others: ours with that `evaluate.reject_kernel`. Paper's row in brackets "
+             "(`features` / `masked_features` are the encode stage's offline features in place of the paper's DINO).", "",
+             "| distance | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+
+    def diff(d):
+        return f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}"
+
+    for row in summary["rows"]:
+        ref = summary["paper"].get(row)
+        out = []
+        for t in tasks:
+            bracket = f" [{ref['row']}: {ref[t]:.2f}]" if ref and t in ref else ""
+            if row in summary["not_run"]:
+                out.append(f"not run{bracket}")
+                continue
+            c = summary["table"][row][t]
+            out.append(f"{c[REPLANS_MEAN]:.2f} ± {c[REPLANS_SEM]:.2f} (T = {c['n_trials']}){bracket}")
+        lines.append(f"| {row} | " + " | ".join(out) + " |")
+    for label, pairs in summary["masking"].items():
+        lines.append(f"| {label} (paired) | " + " | ".join(diff(pairs[t]) for t in tasks) + " |")
+    for row, pairs in summary["minus_none"].items():
+        lines.append(f"| {row} − none (paired) | " + " | ".join(diff(pairs[t]) for t in tasks) + " |")
+    lines += ["", "\\* separated from 0 at 2 s.e. (masking helps on a task where masked − whole-frame is negative "
+              "and separated)."]
+    for row, why in summary["not_run"].items():
+        lines.append(f"`{row}` not run: {why.splitlines()[0]}")
+    return "\n".join(lines + [""])

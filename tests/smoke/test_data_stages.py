@@ -243,6 +243,25 @@ def test_collect_then_encode(tmp_path):
                                  "tags.sweep = 'appearance'")
     assert ar_runs and {r.data.tags["point"] for r in ar_runs} == {"randomized"}
 
+    # noisy backgrounds by rejection distance (experiments/noisy/dvc.yaml): one row per distance on the same
+    # noisy scenes, sharing attempt 0 through the memo; dinov2 without weights runs nothing and says so
+    _run(["stages/noisy_backgrounds.py", "--params", "tests/params_smoke.yaml", "--models", str(models),
+          "--embeddings", str(emb), "--raw", str(raw), "--memo", str(tmp_path / "noisy_memo"), "--state",
+          str(tmp_path / "noisy_state"), "--out", str(tmp_path / "noisy")], tmp_path)
+    nb = json.loads((tmp_path / "noisy" / "summary.json").read_text())
+    assert set(nb["table"]) == {"none", "l2", "masked_l2", "avdc"} and "hf download" in nb["not_run"]["dinov2"]
+    assert all(nb["table"][row]["open_box"]["n_trials"] == 2 for row in nb["table"])
+    assert set(nb["masking"]) == {"masked_l2 − l2"} and nb["masking"]["masked_l2 − l2"]["open_box"]["n"] == 2
+    settings = [json.loads((d / "params.json").read_text()) for d in (tmp_path / "noisy_state").iterdir()]
+    # none (ours_no_rejection), l2 (ours) and avdc differ only by variant: one setting; masked_l2 its own
+    assert {s["background"] for s in settings} == {"pixel_noise"} and len(settings) == 2
+    assert {s["reject_kernel"] for s in settings} == {"l2", "masked_l2"}
+    masked = json.loads((tmp_path / "noisy" / "masked_l2" / "ours" / "open_box.json").read_text())
+    assert masked["memo_hits"]["plan"] > 0  # attempt 0's candidates were made by the l2 row
+    nb_runs = client.search_runs([client.get_experiment_by_name("noisy_backgrounds-smoke").experiment_id],
+                                 "tags.sweep = 'noisy_backgrounds'")
+    assert {r.data.tags["point"] for r in nb_runs} == {"none", "l2", "masked_l2", "avdc"}
+
     # the data-scale pipeline (experiments/data_scale/dvc.yaml) on the tiny data: subset, encode, train (the
     # root stages' scripts on the subset; its baselines likewise, tested above), then its evaluation
     ds = tmp_path / "data_scale"
@@ -275,10 +294,14 @@ def test_collect_then_encode(tmp_path):
           "--calibration", "reports/calibration/summary.json", "--conditioning", str(cond / "summary.json"),
           "--sweeps", str(sweeps), "--data-scale", str(ds / "reports"), "--figures", str(tmp_path / "figures"),
           "--appearance-replans", str(tmp_path / "appearance_replans" / "summary.json"),
+          "--noisy-backgrounds", str(tmp_path / "noisy" / "summary.json"),
           "--out", str(tmp_path / "tables")], tmp_path)
     abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())
     assert json.loads((tmp_path / "tables" / "appendix.json").read_text())["appearance_replans"] == ar
     assert "## Replanning on an unseen object appearance" in (tmp_path / "tables" / "appendix.md").read_text()
+    appendix = json.loads((tmp_path / "tables" / "appendix.json").read_text())
+    assert appendix["noisy_backgrounds"]["masked_l2"]["open_box"]["n_trials"] == 2
+    assert appendix["noisy_backgrounds_claims"]["not_run"]["dinov2"] == nb["not_run"]["dinov2"]
     scale = abl["data_scale"]["points"]
     assert scale["ours 28%"]["status"] == "ok" and scale["ours 28%"]["against"] == "ours 100%"
     assert scale["ours 28%"]["push_bar"]["n_trials"] == 2 and "vs_against" in scale["ours 28%"]["push_bar"]
