@@ -32,7 +32,7 @@ help:
 	@echo "make triple-faucet  three faucets in sequence, retrieval over dataset sizes (experiments/triple_faucet/dvc.yaml), then the report"
 	@echo "make appearance-replans  ours vs avdc replanning on an unseen object appearance (experiments/appearance/dvc.yaml), then the report"
 	@echo "make noisy-backgrounds  replanning on noisy backgrounds by rejection distance (experiments/noisy/dvc.yaml), then the report"
-	@echo "make door           the push-or-pull door: its videos and its Action Module's fit (experiments/door/dvc.yaml)"
+	@echo "make door           the push-or-pull door: videos, Action Module, joint model, replanning (experiments/door/dvc.yaml)"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
 	@echo "make check-egl  check that MuJoCo can render headless with MUJOCO_GL=egl"
@@ -96,9 +96,11 @@ noisy-backgrounds: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/noisy/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
-# The push-or-pull door (params door, issue 24 part 2): its own pipeline; the report does not read it yet.
+# The push-or-pull door (params door, issue 24 part 2): its own pipeline (the joint model reads the default
+# pipeline's data), then the report (its appendix key `door`).
 door: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/door/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.
 test: venv check-egl

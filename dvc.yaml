@@ -69,6 +69,7 @@ stages:
       - ise/encoders
       - ise/envs
       - ise/eval/__init__.py
+      - ise/eval/encode.py
       - ise/eval/metrics.py
       - ise/distances.py
       - ise/stats.py

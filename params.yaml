@@ -68,6 +68,7 @@ train:
   lr: null              # Adam lr; null: the preset's (2e-4 default, 1e-4 paper)
   state: pca            # embedding fed to the model: pca (unit-RMS PCA projection) | raw (encoder feature)
   balance_tasks: true   # equal sampling probability per task
+  task_shares: null     # {task: share} of the draws for the tasks named, the rest split equally (the door's joint model: {open_door: 0.4}); null: equal
   success_share: 0.5    # share of successful videos per task's draws; null: natural (push bar 13 %)
   p_plan: 1.0           # a successful clip trains the planning mode with this probability (else identify)
   ema_decay: 0.995
@@ -164,6 +165,7 @@ evaluate:
   reject_weights: null  # dinov2: a save_pretrained folder or HF hub id (null: the default hub id, from the HF cache)
   mask_dilate: 2        # masked_l2: px the object's first-frame mask is dilated by at the plan resolution
   upsample: true        # super-resolve plans to 128² before decoding (false: bicubic)
+  first_frame_noise: 0.0  # σ of Gaussian noise on the planner's first frame (model units), per candidate (the door's: door.first_frame_noise); 0: off
   background: plain     # the scenes' table and floor: plain | pixel_noise | uniform_noise (per scene; visual only)
   appearance: default   # the task object's look: default | randomized (one colour per scene, no texture; visual only)
   sampling_steps: 6     # sampler steps per plan; null: the model's (train.sampling_steps, 25). conditioning plans alike
@@ -234,6 +236,15 @@ door:                   # the push-or-pull door (issue 24 part 2): its own pipel
   layouts: 5            # training layouts x 2 modes = objects, one failure + one success each: 20 videos (10 / 10, the paper's)
   heldout_layouts: 10   # more layouts collected the same way, split test: the Action Module is measured on them
   workers: 2
+  task_share: 0.4       # door_train: the door's share of the joint model's draws (the suite's five split 60 %), the paper's
+  train_steps: null     # door_train: steps of the joint model; null: train.max_steps
+  first_frame_noise: 0.1  # door_eval: sigma of the noise on the planner's first frame (model units; the paper's is not stated)
+  n_candidates: 4       # door_eval: ours' candidates per replan (the paper's n = 4)
+  min_initial_failures: 100  # door_eval: scenes whose attempt 0 failed (each one replanning episode per method)
+  n_trials: 200         # door_eval: first round of trials; more are added until min_initial_failures ...
+  max_trials: 400       # ... up to this many
+  seed_start: 700000    # door_eval: scene seeds
+  gif_trials: 1
   mlflow_experiment: door
 
 triple_faucet:          # retrieval on three faucets in sequence (issue 23): its own pipeline (experiments/triple_faucet/dvc.yaml), run by `make triple-faucet`

@@ -52,14 +52,14 @@ def old_run_trial(ctx, v, p, seed: int, hidden, record: bool = False) -> dict:
     import torch
 
     from ise.action import decode_plan
-    from ise.constants import TASKS
+    from ise.constants import task_index
     from ise.envs import oracle_guess, rollout
     from ise.planning.planner import autocast
     from ise.planning.refine import gaussian_init, refine_embeddings
     from ise.planning.rejection import attract, reject
     from ise.planning.replanner import _py, _seed
 
-    task_idx, env = TASKS.index(ctx.task), ctx.env
+    task_idx, env = task_index(ctx.task), ctx.env
     oracle = oracle_guess(ctx.task, hidden)
     env.reset(seed=seed, options={"hidden": hidden})
     obs = env.observe("object")

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from ise.action import decode_plan, load_calibration
 from ise.action.tasks import _bars
-from ise.constants import TASKS
+from ise.constants import TASKS, task_index
 from ise.data.datamodule import model_states
 from ise.data.embeddings import load_embeddings
 from ise.data.index import load_frames, read_index, row_value
@@ -84,7 +84,7 @@ def measure_task(task: str, planner, raw: Path, emb_dir: Path, action, per_task:
               "params": action, "calibration": calib}
         real = frames[row.key][subsample_indices(len(frames[row.key]), 8)]
         state = states[row_of[int(row.object_id)]][None]
-        plan = planner.plan(obs["rgb"], TASKS.index(task), state, 1, 0)["frames"][0]
+        plan = planner.plan(obs["rgb"], task_index(task), state, 1, 0)["frames"][0]
         guesses.append(row_value(row, "guess"))
         for r in rules:
             with contact_rule(r):

@@ -274,6 +274,10 @@ class TrainParams(SectionModel):
     balance_tasks: bool = True
     """Draw training clips with equal probability per task (the default data has 14x more push-bar
     than open-box clips); false: uniform over clips."""
+    task_shares: dict[AnyTask, Annotated[float, Field(gt=0.0, le=1.0)]] | None = None
+    """With `balance_tasks`: share of the training draws of the tasks named (task → share), the other
+    tasks splitting the rest equally; null: every task equally likely. The door's joint model
+    (`door.task_share`) sets `{open_door: 0.4}`: the paper's 40 % door, 60 % suite."""
     success_share: float | None = Field(0.5, ge=0.0, le=1.0)
     """Share of each task's training draws that are successful videos (the planning targets); null:
     their natural share (push bar: 13 %, box and faucet: 50 %). With `balance_tasks` false it applies
@@ -333,8 +337,9 @@ class TrainParams(SectionModel):
     """DataLoader workers (the clips are in memory: 0 is fastest on 2 cores)."""
     seed: int = Field(0, ge=0)
     """Seed of initialisation, data order, dropout and the metric samples."""
-    tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
-    """Tasks the shared model is trained on."""
+    tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
+    """Tasks the shared model is trained on (the suite's; the door's joint model adds `open_door`, whose
+    videos the door pipeline collects apart)."""
     mlflow_experiment: str = Field("train", min_length=1)
     """MLflow experiment of the training run."""
 
@@ -544,8 +549,8 @@ class EvaluateParams(SectionModel):
     the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage);
     and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in place
     of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the baselines stage's pearl_ac / hipmdp_ac)."""
-    tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
-    """Tasks evaluated."""
+    tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
+    """Tasks evaluated (the suite's; the door pipeline's `door_eval` evaluates `open_door` on its joint model)."""
     n_trials: int = Field(8, ge=1)
     """T: trials per (variant, task) unless `n_trials_by_variant` says otherwise; trial i uses seed
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
@@ -601,6 +606,10 @@ class EvaluateParams(SectionModel):
     (32²: 2 px ≈ 1.5 cm on the table), so that the object's region covers where it starts to move."""
     upsample: bool = True
     """Bring plans to 128² with the trained super-resolution model before decoding (false: bicubic)."""
+    first_frame_noise: float = Field(0.0, ge=0.0)
+    """σ of Gaussian noise added to the first frame the planner conditions on (model units, frames in
+    [−1, 1]), drawn per candidate, so n candidates differ by more than their sampler noise (the
+    paper's real-robot door, §5.6); the plan's frame 0 stays the real frame. 0: off."""
     background: Background = "plain"
     """The evaluation scenes' table and floor (`ise.constants.BACKGROUNDS`): `plain` (metaworld's wood, what
     the data is collected on), `pixel_noise` (every texel random, per scene) or `uniform_noise` (one random
@@ -896,8 +905,10 @@ class DoorParams(SectionModel):
     """The push-or-pull door (issue 24 part 2; the paper's real-robot door, §5.6, simulated): the extra task
     `open_door`, its videos collected as the paper's (10 successes, 10 failures) plus held-out layouts,
     and its Action Module's threshold fitted on the training videos and measured on the held-out ones.
-    A separate pipeline (`experiments/door/dvc.yaml`, run by `make door`), not part of the default
-    `dvc repro`. `stages/door_collect.py`, `stages/door_action.py`; `reports/door/`."""
+    Then its embeddings (`door_encode`), the joint model of the door's videos and the suite's
+    (`door_train`) and single-episode replanning after an initial failure, ours against the naive planner
+    (`door_eval`). A separate pipeline (`experiments/door/dvc.yaml`, run by `make door`), not part of the
+    default `dvc repro`. `stages/door_*.py`; `reports/door/`."""
 
     layouts: int = Field(5, ge=1)
     """Training layouts; each holds both modes as objects, each object one failure (the other mode) and one
@@ -907,8 +918,37 @@ class DoorParams(SectionModel):
     measured on them."""
     workers: int = Field(2, ge=1)
     """Worker processes (collection, decoding)."""
+    task_share: float = Field(0.4, gt=0.0, lt=1.0)
+    """`door_train`: the door's share of the joint model's training draws (the suite's five split the
+    rest equally): the paper's 40 % door, 60 % suite. Every other model param is the `train` section's."""
+    train_steps: int | None = Field(None, ge=1)
+    """`door_train`: optimiser steps of the joint model (null: the default model's, `train.max_steps`)."""
+    first_frame_noise: float = Field(0.1, ge=0.0)
+    """`door_eval`: σ of the Gaussian noise on the planner's first frame, per candidate (model units, frames
+    in [−1, 1]: 0.1 ≈ 13 of 255 grey levels), `evaluate.first_frame_noise`. The paper adds noise to the
+    first frame at inference and does not state its σ; this one is our choice."""
+    n_candidates: int = Field(4, ge=1)
+    """`door_eval`: ours' candidate plans per replan (the paper's n = 4)."""
+    min_initial_failures: int = Field(100, ge=1)
+    """`door_eval`: scenes whose attempt 0 (the shared null-embedding plan) failed, each one replanning
+    episode per method: trials are added (by seed, resumable) until this many, up to `max_trials`."""
+    n_trials: int = Field(200, ge=1)
+    """`door_eval`: trials of the first round (seeds `seed_start` …); the stage adds trials while fewer
+    than `min_initial_failures` of them failed at attempt 0."""
+    max_trials: int = Field(400, ge=1)
+    """`door_eval`: the most trials it runs to reach `min_initial_failures`."""
+    seed_start: int = Field(700_000, ge=0)
+    """`door_eval`: first scene seed (disjoint from collection, calibration and every other evaluation)."""
+    gif_trials: int = Field(1, ge=0)
+    """`door_eval`: trials per method with GIFs in MLflow."""
     mlflow_experiment: str = Field("door", min_length=1)
     """MLflow experiment of the door pipeline's runs."""
+
+    @model_validator(mode="after")
+    def _trials_fit(self):
+        if self.max_trials < self.n_trials:
+            raise ValueError(f"max_trials ({self.max_trials}) must be >= n_trials ({self.n_trials})")
+        return self
 
 
 # --- loading ---------------------------------------------------------------------------------------

@@ -22,8 +22,8 @@ from lightning.pytorch.loggers import MLFlowLogger
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from mlflow.exceptions import MlflowException
 
-from ise.constants import TASKS
-from ise.data.datamodule import ClipSet, load_clips, make_datamodule, resize_video, to_model
+from ise.constants import TASKS, task_index
+from ise.data.datamodule import ClipSet, Source, load_source_clips, make_datamodule, resize_video, to_model
 from ise.data.embeddings import load_embeddings, pca_basis
 from ise.models.checkpoint import CKPT_FILE, load_module, read_checkpoint
 from ise.models.module import UpsamplerModule, VideoDiffusionModule
@@ -42,7 +42,7 @@ RESUMABLE = {"max_steps", "val_every_n_steps", "sample_every_n_steps", "checkpoi
 
 ADDED_LATER = {"state_skip": False, "state_lr_mult": 1.0, "success_share": None, "p_plan": 0.5, "network": "unet3d",
                "time_shift": "default", "p_cross": 0.0, "guide": False, "snr_floor": 0.0,
-               "cross_nearest": 0, "p_loo": 0.0, "conv": "3d"}
+               "cross_nearest": 0, "p_loo": 0.0, "conv": "3d", "task_shares": None}
 """Model params added after models were written: the value a saved ``params.json`` without them
 was trained with (so a model trained before they existed is kept when they are left at that value)."""
 
@@ -72,9 +72,13 @@ def _devices(devices: int | str):
     return [int(x) for x in devices.split(",")] if "," in devices else int(devices)
 
 
-def data_fingerprint(raw: Path, emb_dir: Path, tasks: list[str]) -> dict[str, str]:
-    """md5 of what a model is trained on: the episode index and each task's embeddings file."""
+def data_fingerprint(raw: Path, emb_dir: Path, tasks: list[str], extra: tuple[Source, ...] = ()) -> dict[str, str]:
+    """md5 of what a model is trained on: the episode index and each task's embeddings file (and each
+    ``extra`` source's, under ``<its raw folder>/``)."""
     files = {"index": Path(raw) / "index.parquet", **{f"embeddings/{t}": Path(emb_dir) / f"{t}.npz" for t in tasks}}
+    for src in extra:
+        files[f"{src.raw}/index"] = Path(src.raw) / "index.parquet"
+        files.update({f"{src.raw}/embeddings/{t}": Path(src.emb_dir) / f"{t}.npz" for t in src.tasks})
     out = {}
     for name, f in files.items():
         h = hashlib.md5()
@@ -111,13 +115,21 @@ def _set_aside_if_incompatible(p: TrainParams, video_dir: Path, data: dict[str, 
     saved_data.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
-def video_module(p: TrainParams, state_dim: int, emb_dir: Path) -> VideoDiffusionModule:
-    """The video diffusion module of the train params, its arguments by name (and the guide's PCA bases)."""
+def n_task_tokens(tasks: list[str]) -> int:
+    """Task embeddings the model holds: the suite's five (any subset of them: the default model's
+    shape), or up to the highest :func:`ise.constants.task_index` of an extra task trained beside them."""
+    return max(len(TASKS), 1 + max(task_index(t) for t in tasks))
+
+
+def video_module(p: TrainParams, state_dim: int, emb_dir: Path,
+                 extra: tuple[Source, ...] = ()) -> VideoDiffusionModule:
+    """The video diffusion module of the train params, its arguments by name (and the guide's PCA bases,
+    each task's from its source: ``emb_dir``, or the ``extra`` source that holds it)."""
     if p.guide and (p.encoder != "pixels" or p.state != "pca"):
         raise ValueError(f"train.guide decodes the state through the pixels encoder's PCA basis: it needs "
                          f"train.encoder: pixels and train.state: pca (got {p.encoder!r}, {p.state!r})")
     unet = {"base_channels": p.base_channels, "channel_mult": tuple(p.channel_mult), "num_res_blocks": p.num_res_blocks,
-            "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": len(TASKS),
+            "attention_levels": tuple(p.attention_levels), "state_dim": state_dim, "n_tasks": n_task_tokens(p.tasks),
             "state_skip": p.state_skip, "network": p.network, "time_shift": p.time_shift, "guide": p.guide,
             "conv": p.conv}
     # the planner reads these back from the checkpoint to build its state vectors the same way
@@ -128,9 +140,11 @@ def video_module(p: TrainParams, state_dim: int, emb_dir: Path) -> VideoDiffusio
         guidance_scale=p.guidance_scale, data=data_info, p_plan=p.p_plan, state_lr_mult=p.state_lr_mult,
         snr_floor=p.snr_floor)
     if p.guide:
+        where = {t: Path(src.emb_dir) for src in extra for t in src.tasks}
         for task in p.tasks:
+            basis = pca_basis(load_embeddings(where.get(task, Path(emb_dir)) / f"{task}.npz"))
             for net in (module.net, module.ema):
-                net.set_guide_basis(TASKS.index(task), *pca_basis(load_embeddings(emb_dir / f"{task}.npz")))
+                net.set_guide_basis(task_index(task), *basis)
     return module
 
 
@@ -209,10 +223,10 @@ def upsampler_precision(precision: str, accelerator: str) -> str:
     return precision
 
 
-def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precision: str,
+def fit_upsampler(p: TrainParams, sources: list[Source], sr_dir: Path, precision: str,
                   data: dict[str, str] | None = None) -> tuple[UpsamplerModule, float | None]:
-    """The 32² → 128² upsampler on training clips, or the one in ``sr_dir`` if trained with these params
-    on the same ``data`` (:func:`data_fingerprint`)."""
+    """The 32² → 128² upsampler on training clips (of every source), or the one in ``sr_dir`` if trained
+    with these params on the same ``data`` (:func:`data_fingerprint`)."""
     sr = UpsamplerModule(p.sr_base_channels)
     setting = {k: getattr(p, k) for k in ("sr_steps", "sr_batch_size", "sr_base_channels", "seed", "resolution",
                                           "tasks", "encoder")}
@@ -226,7 +240,7 @@ def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precis
                 json.loads(sr_file.read_text())["sr_loss"])
     if p.sr_steps <= 0:
         return sr, None
-    train_full = load_clips(raw, emb_dir, "train", p.tasks, p.resolution, keep_full=True, state=p.state)[1]
+    train_full = load_source_clips(sources, "train", p.resolution, keep_full=True, state=p.state)[1]
     gen = torch.Generator().manual_seed(p.seed)
     pick = torch.randperm(len(train_full), generator=gen)[: max(p.sr_batch_size * 50, 64)].tolist()
     high = to_model(np.stack([resize_video(v, 4 * p.resolution) for v in train_full[pick]]))
@@ -244,41 +258,49 @@ def fit_upsampler(p: TrainParams, raw: Path, emb_dir: Path, sr_dir: Path, precis
     return sr, sr_loss
 
 
-def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path) -> dict:
-    """Video model into ``out/video``, upsampler into ``out/upsampler``; returns the stage's metrics."""
+def train_all(p: TrainParams, raw: Path, emb_dir: Path, out: Path, extra: tuple[Source, ...] = ()) -> dict:
+    """Video model into ``out/video``, upsampler into ``out/upsampler``; returns the stage's metrics.
+
+    ``p.tasks`` come from ``raw`` / ``emb_dir``, except those an ``extra`` source holds (the door's
+    joint model: its videos in ``data/door/raw``)."""
     L.seed_everything(p.seed, workers=True)
     # The EMA copy of zero-initialised layers decays towards tiny values: without flushing denormals
     # to zero, the per-step EMA update ran at denormal speed and made a CPU step 3-6x slower.
     torch.set_flush_denormal(True)
     video_dir, sr_dir = out / "video", out / "upsampler"
     precision = resolve_precision(p.precision, p.accelerator)
-    data = data_fingerprint(raw, emb_dir, p.tasks)
+    elsewhere = {t for src in extra for t in src.tasks}
+    if not elsewhere <= set(p.tasks):
+        raise ValueError(f"extra sources hold tasks {sorted(elsewhere - set(p.tasks))} that train.tasks does not list")
+    own = [t for t in p.tasks if t not in elsewhere]
+    sources = [Source(Path(raw), Path(emb_dir), tuple(own)), *extra]
+    data = data_fingerprint(raw, emb_dir, own, extra)
     _set_aside_if_incompatible(p, video_dir, data)
-    dm = make_datamodule(raw, emb_dir, p.tasks, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
-                         p.balance_tasks, p.success_share, p.p_cross, p.cross_nearest, p.p_loo)
+    dm = make_datamodule(raw, emb_dir, own, p.resolution, p.batch_size, p.num_workers, p.seed, p.state,
+                         p.balance_tasks, p.success_share, p.p_cross, p.cross_nearest, p.p_loo, extra=tuple(extra),
+                         draw_shares=p.task_shares)
     dm.setup()
-    module = video_module(p, dm.train_set.states.shape[1], emb_dir)
+    module = video_module(p, dm.train_set.states.shape[1], emb_dir, tuple(extra))
     n_params = sum(x.numel() for x in module.net.parameters())
     log.info("video model: %.2fM parameters, precision %s, %d train / %d val clips", n_params / 1e6, precision,
              len(dm.train_set), len(dm.val_set))
     logger = mlflow_logger(p, video_dir / "mlflow_run_id", n_params, precision)
     try:
-        return _fit_and_measure(p, raw, emb_dir, video_dir, sr_dir, precision, data, module, dm, logger, n_params)
+        return _fit_and_measure(p, sources, video_dir, sr_dir, precision, data, module, dm, logger, n_params)
     except (KeyboardInterrupt, SystemExit):  # Lightning turns an interrupt into sys.exit(1) after its cleanup
         if rank_zero_only.rank == 0 and logger.run_id is not None:
             end_killed([logger.run_id])
         raise
 
 
-def _fit_and_measure(p, raw, emb_dir, video_dir, sr_dir, precision, data, module, dm, logger, n_params):
+def _fit_and_measure(p, sources, video_dir, sr_dir, precision, data, module, dm, logger, n_params):
     fit = fit_video(p, module, dm, logger, video_dir, precision)
     if fit["rank"] != 0:  # DDP: the other processes stop after the fit; rank 0 measures and writes
         return None
-    sr, sr_loss = fit_upsampler(p, raw, emb_dir, sr_dir, precision, data)
+    sr, sr_loss = fit_upsampler(p, sources, sr_dir, precision, data)
 
     # the core premise on held-out objects
-    heldout, heldout_full = load_clips(raw, emb_dir, ["val", "test"], p.tasks, p.resolution, keep_full=True,
-                                        state=p.state)
+    heldout, heldout_full = load_source_clips(sources, ["val", "test"], p.resolution, keep_full=True, state=p.state)
     q = plan_quality(module, sr.net.eval() if p.sr_steps > 0 else None, heldout, heldout_full, seed=p.seed,
                      **p.sampler())
     gif = write_sample_gif(module, [heldout[i] for i in range(len(heldout)) if heldout.success[i]

@@ -23,9 +23,11 @@ pipeline (`make data-scale` reruns this stage after it). The appendix experiment
 triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the data-scale results are;
 `--appearance-replans`, ours and avdc replanning on the unseen appearance, written by `make
 appearance-replans`: experiments/appearance/dvc.yaml; `--noisy-backgrounds`, replanning on noisy
-backgrounds by rejection distance, written by `make noisy-backgrounds`: experiments/noisy/dvc.yaml; both
-read likewise) give `<out>/appendix.md` and `<out>/appendix.json` (keys `latent_context`, `appearance`,
-`triple_faucet`, `appearance_replans`, `noisy_backgrounds` with `noisy_backgrounds_claims`).
+backgrounds by rejection distance, written by `make noisy-backgrounds`: experiments/noisy/dvc.yaml; `--door`,
+the push-or-pull door's replanning after an initial failure, written by `make door`: experiments/door/dvc.yaml;
+all read likewise) give `<out>/appendix.md` and `<out>/appendix.json` (keys `latent_context`, `appearance`,
+`triple_faucet`, `appearance_replans`, `noisy_backgrounds` with `noisy_backgrounds_claims`, `door` with
+`door_claims`).
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the unseen-appearance replans' summary (`make appearance-replans`; absent: 'not run')")
     parser.add_argument("--noisy-backgrounds", default="reports/noisy_backgrounds/summary.json",
                         help="the noisy-background replans' summary (`make noisy-backgrounds`; absent: 'not run')")
+    parser.add_argument("--door", default="reports/door/summary.json",
+                        help="the door's replanning summary (`make door`; absent: 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -113,7 +117,7 @@ def main(argv: list[str] | None = None) -> None:
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
     write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks,
-                   Path(args.appearance_replans), Path(args.noisy_backgrounds))
+                   Path(args.appearance_replans), Path(args.noisy_backgrounds), Path(args.door))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -123,7 +127,7 @@ def main(argv: list[str] | None = None) -> None:
 
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
                    tasks=TASKS, appearance_replans_summary: Path | None = None,
-                   noisy_backgrounds_summary: Path | None = None) -> None:
+                   noisy_backgrounds_summary: Path | None = None, door_summary: Path | None = None) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
     md, data = ["# Appendix experiments", ""], {}
     if eval_dir is not None:  # the latent-context baselines beside ours: evaluate variants on Table 1's trials
@@ -159,6 +163,15 @@ def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: P
                         noisy_backgrounds_summary)
             md.append(f"Replanning on noisy backgrounds: not run ({noisy_backgrounds_summary} absent: "
                       "`make noisy-backgrounds`).\n")
+    if door_summary is not None:  # read, not a declared dep: its pipeline is not the default one
+        if door_summary.exists():
+            summary = json.loads(door_summary.read_text())
+            md.append(tables.door_markdown(summary))
+            data["door"] = summary["methods"]  # {method → {success, sem, n}}
+            data["door_claims"] = {k: v for k, v in summary.items() if k != "methods"}
+        else:
+            log.warning("%s not found: no door table (run `make door`)", door_summary)
+            md.append(f"The push-or-pull door: not run ({door_summary} absent: `make door`).\n")
     if triple_faucet_summary.exists():  # read, not a declared dep: its pipeline is not the default one
         summary = json.loads(triple_faucet_summary.read_text())
         md.append(tables.triple_faucet_markdown(summary))

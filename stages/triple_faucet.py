@@ -65,7 +65,7 @@ def encode_sizes(raw: Path, out: Path, sizes: list[int], order_seed: int, enc) -
         path = out / f"{n}.npz"
         save_embeddings(path, emb)
         paths[size_label(n)] = str(path)
-        log.info("size %s: %d videos, PCA %d components", size_label(n), int(keep.sum()), emb["pca_components"].shape[0])
+        log.info("size %s: %d videos, PCA %d components", size_label(n), int(keep.sum()), int((emb["pca_explained"] > 0).sum()))
     return paths
 
 

@@ -25,12 +25,13 @@ own embedding has.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ise.constants import TASKS
+from ise.constants import task_index
 from ise.data.embeddings import leave_layout_out_pca, load_embeddings
 from ise.data.index import load_frames, read_index
 from ise.encoders import subsample_indices
@@ -185,7 +186,7 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
         cross_idx[r, : len(c)] = c
     clips = ClipSet(
         videos=np.stack(videos),
-        task=np.array([TASKS.index(t) for t in rows["task"]], dtype=np.int64),
+        task=np.array([task_index(t) for t in rows["task"]], dtype=np.int64),
         state_idx=np.array([state_of.get((t, int(o)), -1) for t, o in zip(rows["task"], rows["object_id"])]),
         states=np.stack(states).astype(np.float32),
         success=rows["success"].to_numpy(bool),
@@ -201,12 +202,30 @@ def load_clips(raw: Path, emb_dir: Path, split: str | list[str], tasks: list[str
 
 
 def sampling_weights(task: np.ndarray, success: np.ndarray, balance_tasks: bool,
-                     success_share: float | None) -> np.ndarray | None:
+                     success_share: float | None, task_shares: dict[int, float] | None = None) -> np.ndarray | None:
     """Relative per-clip sampling weights: every task equally likely (``balance_tasks``) and, within
     each group (a task, or all clips), successful clips drawn with total probability ``success_share``
     (None: their natural share). A group with only successes or only failures keeps all its weight on
     them. None when both are off (uniform shuffling). Each group's weights sum to 1 (balancing alone:
-    1 / clips of the task)."""
+    1 / clips of the task).
+
+    ``task_shares`` (task id → share of the draws, with ``balance_tasks``): those tasks get their share,
+    the other tasks present split the rest equally (the door's 40 % beside the suite's 60 %); each
+    group's weights then sum to its share."""
+    if task_shares:
+        if not balance_tasks:
+            raise ValueError("train.task_shares sets each task's share of the draws: it needs train.balance_tasks: true")
+        present = set(np.unique(task).tolist())
+        missing = sorted(set(task_shares) - present)
+        if missing:
+            raise ValueError(f"train.task_shares names task ids {missing} that have no training clips")
+        rest, given = present - set(task_shares), float(sum(task_shares.values()))
+        if given > 1 + 1e-9 or (not rest and abs(given - 1) > 1e-9):
+            raise ValueError(f"train.task_shares sum to {given:g}: they must leave a share for the other tasks "
+                             "(sum < 1) or, naming every task, sum to 1")
+        w = sampling_weights(task, success, True, success_share)
+        share = {**{t: (1 - given) / len(rest) for t in rest}, **task_shares}
+        return w * np.array([share[int(t)] for t in task])
     if not balance_tasks and success_share is None:
         return None
     groups = task if balance_tasks else np.zeros_like(task)
@@ -222,30 +241,95 @@ def sampling_weights(task: np.ndarray, success: np.ndarray, balance_tasks: bool,
     return w
 
 
+@dataclasses.dataclass(frozen=True)
+class Source:
+    """Where some of the training tasks' data lives: an episode store (``index.parquet`` + shards) and
+    its embeddings folder (``<emb_dir>/<task>.npz``). The default model reads one (``data/raw``,
+    ``data/embeddings/<encoder>``); the door's joint model adds ``data/door/raw`` beside it."""
+
+    raw: Path
+    emb_dir: Path
+    tasks: tuple[str, ...]
+
+
+def concat_clips(sets: list[ClipSet]) -> ClipSet:
+    """One ClipSet of several (their clips in order; each set's state rows offset past the ones before).
+    Same-θ alternatives (``cross_idx``) stay within their own set, as they are within a task."""
+    if len(sets) == 1:
+        return sets[0]
+    first = sets[0]
+    for s in sets[1:]:
+        if (s.p_cross, s.cross_nearest, s.p_loo) != (first.p_cross, first.cross_nearest, first.p_loo):
+            raise ValueError("concat_clips: the sets were loaded with different p_cross / cross_nearest / p_loo")
+    if len({s.states.shape[1] for s in sets}) != 1:
+        raise ValueError(f"state embeddings of different sizes {sorted({s.states.shape[1] for s in sets})}: "
+                         "encode every source with the same encode.pca_dim")
+    offsets = np.cumsum([0] + [len(s.states) for s in sets[:-1]])
+    width = max(s.cross_idx.shape[1] for s in sets)
+    cross = []
+    for s, off in zip(sets, offsets):
+        c = np.full((len(s), width), -1, dtype=np.int64)
+        c[:, : s.cross_idx.shape[1]] = np.where(s.cross_idx >= 0, s.cross_idx + off, -1)
+        cross.append(c)
+    loo = None if first.loo_states is None else np.concatenate([s.loo_states for s in sets])
+    return ClipSet(
+        videos=np.concatenate([s.videos for s in sets]), task=np.concatenate([s.task for s in sets]),
+        state_idx=np.concatenate([np.where(s.state_idx >= 0, s.state_idx + off, -1) for s, off in zip(sets, offsets)]),
+        states=np.concatenate([s.states for s in sets]), success=np.concatenate([s.success for s in sets]),
+        keys=[k for s in sets for k in s.keys], object_id=np.concatenate([s.object_id for s in sets]),
+        cross_idx=np.concatenate(cross), p_cross=first.p_cross, cross_nearest=first.cross_nearest,
+        loo_states=loo, p_loo=first.p_loo)
+
+
+def has_split(source: Source, split: str | list[str]) -> bool:
+    """Whether ``source`` holds episodes of its tasks in ``split``."""
+    splits = [split] if isinstance(split, str) else list(split)
+    index = read_index(Path(source.raw) / "index.parquet")
+    return bool((index["task"].isin(source.tasks) & index["split"].isin(splits)).any())
+
+
+def load_source_clips(sources: list[Source], split: str | list[str], resolution: int, keep_full: bool = False,
+                      **kw) -> tuple[ClipSet, np.ndarray | None]:
+    """:func:`load_clips` of each source, concatenated. A source without episodes in ``split`` is skipped
+    (the door has no val split), unless no source has any."""
+    have = [s for s in sources if has_split(s, split)]
+    if not have:
+        raise ValueError(f"no episodes in split {split} in any of {[str(s.raw) for s in sources]}")
+    loaded = [load_clips(s.raw, s.emb_dir, split, list(s.tasks), resolution, keep_full=keep_full, **kw) for s in have]
+    full = np.concatenate([f for _, f in loaded]) if keep_full else None
+    return concat_clips([c for c, _ in loaded]), full
+
+
 def make_datamodule(raw: Path, emb_dir: Path, tasks: list[str], resolution: int, batch_size: int,
                     num_workers: int = default("train", "num_workers"), seed: int = default("train", "seed"),
                     state: str = default("train", "state"), balance_tasks: bool = default("train", "balance_tasks"),
                     success_share: float | None = default("train", "success_share"),
                     p_cross: float = default("train", "p_cross"), cross_nearest: int = default("train", "cross_nearest"),
-                    p_loo: float = default("train", "p_loo")):
+                    p_loo: float = default("train", "p_loo"), extra: tuple[Source, ...] = (),
+                    draw_shares: dict[str, float] | None = None):
     """A LightningDataModule with the train split for fitting and the val split for val/loss (keyword
     defaults: the `train` params', ``ise.params.default``).
 
-    ``balance_tasks``: training clips are drawn with replacement, each task equally likely.
+    ``balance_tasks``: training clips are drawn with replacement, each task equally likely (with
+    ``draw_shares``, task → share of the draws (`train.task_shares`), the named tasks at their share). ``extra``: further
+    sources whose tasks train beside ``tasks`` (from ``raw`` / ``emb_dir``).
     """
     import lightning as L
+
+    sources = [Source(Path(raw), Path(emb_dir), tuple(tasks)), *extra]
+    shares = {task_index(t): float(v) for t, v in (draw_shares or {}).items()} or None
 
     class VideoDataModule(L.LightningDataModule):
         def setup(self, stage: str | None = None) -> None:
             if not hasattr(self, "train_set"):
-                self.train_set, _ = load_clips(raw, emb_dir, "train", tasks, resolution, state=state,
-                                               p_cross=p_cross, cross_nearest=cross_nearest, p_loo=p_loo)
-                self.val_set, _ = load_clips(raw, emb_dir, "val", tasks, resolution, state=state,
-                                             cross_nearest=cross_nearest)
+                self.train_set, _ = load_source_clips(sources, "train", resolution, state=state, p_cross=p_cross,
+                                                      cross_nearest=cross_nearest, p_loo=p_loo)
+                self.val_set, _ = load_source_clips(sources, "val", resolution, state=state,
+                                                    cross_nearest=cross_nearest)
 
         def train_dataloader(self):
             g = torch.Generator().manual_seed(seed)
-            w = sampling_weights(self.train_set.task, self.train_set.success, balance_tasks, success_share)
+            w = sampling_weights(self.train_set.task, self.train_set.success, balance_tasks, success_share, shares)
             if w is not None:
                 w = torch.as_tensor(w, dtype=torch.double)
                 sampler = torch.utils.data.WeightedRandomSampler(w, len(w), replacement=True, generator=g)

@@ -57,6 +57,14 @@ def build_task_embeddings(index, raw: np.ndarray, pca_dim: int, distance: str) -
         raise ValueError(f"task {index['task'].iloc[0]}: need at least 2 training videos to fit PCA, got {train.sum()}")
     pca = fit_pca(raw[train], pca_dim)
     z = project(pca, raw)
+    components, explained = pca.components_.astype(np.float32), pca.explained_variance_ratio_.astype(np.float32)
+    if z.shape[1] < pca_dim:
+        # fewer training videos than pca_dim (the door's 20): zero components up to pca_dim, so every
+        # task's state vectors have one size (the shared model's); projections and norms are unchanged
+        pad = pca_dim - z.shape[1]
+        z = np.pad(z, ((0, 0), (0, pad)))
+        components = np.pad(components, ((0, pad), (0, 0)))
+        explained = np.pad(explained, (0, pad))
     canon = canonical_rows(index)
     objs = np.array(sorted(canon), dtype=np.int32)
     rows = np.array([canon[o] for o in objs], dtype=np.int64)
@@ -71,8 +79,8 @@ def build_task_embeddings(index, raw: np.ndarray, pca_dim: int, distance: str) -
         "raw": raw.astype(np.float32),
         "pca": z,
         "pca_mean": pca.mean_.astype(np.float32),
-        "pca_components": pca.components_.astype(np.float32),
-        "pca_explained": pca.explained_variance_ratio_.astype(np.float32),
+        "pca_components": components,
+        "pca_explained": explained,
         "object_ids": objs,
         "canonical": raw[rows].astype(np.float32),
         "canonical_pca": z[rows],

@@ -38,15 +38,18 @@ _NOT_A_SETTING = ("variants", "tasks", "workers", "gif_trials", "n_trials", "n_t
 """evaluate params that choose what runs where, not how a trial goes (also what a sweep cannot vary)."""
 
 
-def video_setting(p, action, models: Path, weights: str | None = None) -> dict:
+def video_setting(p, action, models: Path, weights: str | None = None, calibration: Path | None = None) -> dict:
     """What changes the video variants' results: trials are kept per hash of it. ``weights``: the
-    encode stage's (the retrieval encoder's, with `encode.encoder` other than `pixels`)."""
+    encode stage's (the retrieval encoder's, with `encode.encoder` other than `pixels`). ``calibration``:
+    the Action Module's constants the trials decode with (None: the committed ``ise/action/calibration.json``)."""
     setting = {k: v for k, v in p.model_dump().items() if k not in _NOT_A_SETTING}
     # read by one kernel only: the other kernels' hashes do not depend on them
     if p.reject_kernel not in ("masked_l2", "masked_features"):
         setting.pop("mask_dilate")
     if p.reject_kernel != "dinov2":
         setting.pop("reject_weights")
+    if not p.first_frame_noise:  # off: the setting of the trials run before the option existed
+        setting.pop("first_frame_noise")
     setting["action"] = action.model_dump()
     if weights is not None:  # absent for the offline pixels encoder, so that its hash does not depend on it
         setting["encode_weights"] = weights
@@ -55,15 +58,15 @@ def video_setting(p, action, models: Path, weights: str | None = None) -> dict:
         setting["upsampler_sha1"] = file_sha1(models / "upsampler" / CKPT_FILE)
     from ise.action import CALIBRATION_PATH
 
-    setting["action_calibration_sha1"] = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
+    setting["action_calibration_sha1"] = hashlib.sha1(Path(calibration or CALIBRATION_PATH).read_bytes()).hexdigest()
     # every file a video trial can execute (the import walk dvc.yaml's deps are checked with): an edit on
     # that path, ise/distances.py included, must not reuse old trials
     setting["code_sha1"] = code_sha1(VIDEO_TRIAL_CODE)
     return setting
 
 
-MEMO_KEYS = ("upsample", "sampling_steps", "solver", "timestep_spacing", "guidance_scale", "guidance_steps",
-             "action", "model_sha1", "upsampler_sha1", "action_calibration_sha1", "code_sha1")
+MEMO_KEYS = ("upsample", "first_frame_noise", "sampling_steps", "solver", "timestep_spacing", "guidance_scale",
+             "guidance_steps", "action", "model_sha1", "upsampler_sha1", "action_calibration_sha1", "code_sha1")
 """The parts of a video setting that plans and executions depend on beyond their memo key
 (:mod:`ise.planning.memo`: the key holds the scene, the states, n and the seed)."""
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from ise.constants import CONDITIONS, TASKS
+from ise.constants import CONDITIONS, TASKS, task_index
 from ise.data.datamodule import model_states
 from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index
@@ -109,7 +109,7 @@ def _probe(job: tuple) -> dict:
     out = {"task": task, "object": i, "seed": seed, "hidden": hidden, "correct": correct,
            "oracle_success": bool(own.success), "cross_object": int(c["emb"]["object_ids"][cross_row])}
     for name, st in states.items():
-        plan = planner.plan(scene.rgb, TASKS.index(task), st, 1, seed)["frames"][0]  # the same noise
+        plan = planner.plan(scene.rgb, task_index(task), st, 1, seed)["frames"][0]  # the same noise
         step = act(env, scene, plan, _WORKER["action"], frames="none")
         err = float(step.guess != correct) if isinstance(correct, str) else abs(float(step.guess) - float(correct))
         out[name] = {"guess": step.guess, "success": bool(step.rollout.success), "error": err}
@@ -126,7 +126,7 @@ def plan_jobs(task: str, emb: dict, n_objects: int, seed_start: int) -> list:
         by_theta.setdefault(str(emb["object_hidden"][j]), []).append(j)
     if not by_theta:
         raise ValueError(f"{task}: no training object has a canonical embedding: run `dvc repro collect encode`")
-    t_idx = TASKS.index(task)
+    t_idx = task_index(task)
     rng = np.random.default_rng([t_idx, seed_start, 0xC0D])
     thetas = sorted(by_theta, key=lambda h: (float(h) if spec.continuous else h))
     order = np.resize(rng.permutation(len(thetas)), n_objects)

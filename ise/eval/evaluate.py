@@ -77,8 +77,9 @@ def _init_worker(paths: dict, eval_params, action_params) -> None:
 
 
 def build_context(task: str, paths: dict, p, action_params, planner=None):
-    """The TaskContext of ``task``: env, planner, retriever over the training videos, state vectors."""
-    planner = planner or load_planner(paths["models"], p.upsample, p.sampler())
+    """The TaskContext of ``task``: env, planner, retriever over the training videos, state vectors.
+    ``paths["calibration"]``, where given: the Action Module's constants (else the committed ones)."""
+    planner = planner or load_planner(paths["models"], p.upsample, p.sampler(), first_noise=p.first_frame_noise)
     data = planner.module.hparams.get("data") or {}
     encoder_name = data.get("encoder", "pixels")
     emb = load_embeddings(Path(paths["embeddings"]) / encoder_name / f"{task}.npz")
@@ -105,7 +106,7 @@ def build_context(task: str, paths: dict, p, action_params, planner=None):
     latents = {name: build_latent_embedding(ISE_LATENTS[name], task, paths, rows, states)
                for name in p.variants if name in ISE_LATENTS}
     return TaskContext(task, env, planner, retriever, states, canonical_videos, action_params, kernel,
-                       calibration=load_calibration(), memo=memo, latents=latents)
+                       calibration=load_calibration(paths.get("calibration")), memo=memo, latents=latents)
 
 
 def run_job(job: Job) -> dict:
@@ -321,7 +322,7 @@ def evaluate_all(p, action_params, paths: dict, state_dir: Path, out_dir: Path,
         end_killed([g.parent for g in groups.values()], uri)
         raise
     summaries: dict = {}
-    calibration_sha1 = hashlib.sha1(Path(CALIBRATION_PATH).read_bytes()).hexdigest()
+    calibration_sha1 = hashlib.sha1(Path(paths.get("calibration") or CALIBRATION_PATH).read_bytes()).hexdigest()
     for task in p.tasks:
         for name in p.variants:
             g = groups[(name, task)]

@@ -96,6 +96,16 @@ NOISY_DISTANCE_ROW: Final[dict[str, str]] = {"none": "no rejection", "l2": "L2",
 """Our rejection distance → the paper's row beside it (`features` / `masked_features`, the encode stage's
 offline features, stand in for DINO where no DINOv2 weights are present)."""
 
+DOOR: Final[dict[str, dict[str, float]]] = {
+    "ours": {"successes": 15, "n": 20},
+    "naive": {"successes": 8, "n": 20},
+}
+"""§5.6, the real-robot push-or-pull door: single-episode replanning success after an initial failure, ours
+against a naive video planner without past information (20 episodes each)."""
+
+DOOR_RANDOM: Final = 0.5
+"""§5.6's reference: a perfect random policy that knows the door's two modes."""
+
 RUNTIME_GPU: Final = "RTX 3080 Ti"
 
 RUNTIME: Final[dict[str, dict[str, float]]] = {

@@ -29,16 +29,17 @@ def evaluate_variants(p, action, paths: dict, state_root: Path, out: Path, tags:
     """Run ``p.variants`` × ``p.tasks`` (finished trials kept under ``state_root/<setting hash>/``) and write
     ``out/<variant>/<task>.json`` and ``out/summary.json`` (per variant and task: replans mean ± s.e.,
     success rate, T; the action calibration's check; the seconds). ``paths``: models, embeddings, raw,
-    weights (the encode stage's), baselines, and optionally memo (the root of the plan and execution
+    weights (the encode stage's), baselines, and optionally calibration (the Action Module's constants,
+    else the committed ones) and memo (the root of the plan and execution
     memo shared with other runs, :mod:`ise.planning.memo`). Returns the summary."""
     policies = [v for v in p.variants if v in BASELINE_ALGOS]  # bc / cql: no video model, their own setting
     ise = [v for v in p.variants if v in ISE_LATENTS]  # video variants that also read a trained policy
     plans = [v for v in p.variants if v not in policies and v not in ise]
     t0 = time.perf_counter()
-    check = calibration_check(Path(paths["raw"]))
+    check = calibration_check(Path(paths["raw"]), paths.get("calibration"))
     summaries = {}
     if plans or ise:
-        setting = video_setting(p, action, Path(paths["models"]), paths["weights"])
+        setting = video_setting(p, action, Path(paths["models"]), paths["weights"], paths.get("calibration"))
     if plans:
         summaries.update(evaluate_all(p.model_copy(update={"variants": plans}), action, with_memo(paths, setting),
                                       state_dir(state_root, setting), out, tags))
@@ -61,10 +62,11 @@ def evaluate_variants(p, action, paths: dict, state_root: Path, out: Path, tags:
     return summary
 
 
-def calibration_check(raw: Path) -> dict[str, str]:
-    """Was the committed action calibration fitted on this collection's videos? Per task "ok" or what
-    differs (logged as a warning: the decoder then reads plans with constants fitted on other data)."""
-    problems = check_fitted_data(read_index(raw / "index.parquet"))
+def calibration_check(raw: Path, calibration: Path | None = None) -> dict[str, str]:
+    """Was the action calibration (``calibration``, else the committed one) fitted on this collection's
+    videos? Per task "ok" or what differs (logged as a warning: the decoder then reads plans with
+    constants fitted on other data)."""
+    problems = check_fitted_data(read_index(raw / "index.parquet"), calibration)
     for task, problem in problems.items():
         if problem:
             log.warning("the action calibration of %s was not fitted on %s: %s; refit it with "

@@ -482,3 +482,29 @@ def noisy_backgrounds_markdown(summary: dict) -> str:
     for row, why in summary["not_run"].items():
         lines.append(f"`{row}` not run: {why.splitlines()[0]}")
     return "\n".join(lines + [""])
+
+
+def door_markdown(t: dict) -> str:
+    """The appendix's door table (``ise.eval.door.door_summary``): success after an initial failure (± s.e.)
+    per method beside the paper's, the paired difference and the shared attempt 0."""
+    rows = ["## The push-or-pull door: replanning once after an initial failure", "",
+            "The paper's real-robot door (§5.6), simulated: a door that opens only by pushing or only by pulling "
+            "(`open_door`), the joint model of its 20 videos beside the suite's (40 / 60 %), Gaussian noise "
+            f"(σ = {t.get('first_frame_noise', float('nan')):g}, model units) on the planner's first frame. "
+            "Scenes whose attempt 0 (the null-embedding plan) failed; the naive planner replans without past "
+            "information (the null embedding).", "",
+            "| method | success after an initial failure | n | paper |", "|---|---|---|---|"]
+    for method in ("ours", "naive"):
+        r, p = t["methods"][method], t["paper"][method]
+        rows.append(f"| {method} | {r['success']:.2f} ± {r['sem']:.2f} | {r['n']} | "
+                    f"{p['success']:.2f} ({round(p['success'] * p['n'])} / {p['n']}) |")
+    rows.append(f"| random policy knowing the two modes | {t['random_reference']:.2f} | | {t['random_reference']:.2f} |")
+    lines = ["\n".join(rows), ""]
+    d = t.get("ours_minus_naive")
+    if d:
+        lines.append(f"ours − naive, paired over the {d['n']} scenes: {d['mean']:+.2f} ± {d['sem']:.2f} "
+                     f"({'separated' if d['separated'] else 'not separated'} at 2 s.e.). ")
+    f = t["first_attempt"]
+    lines.append(f"Attempt 0 (the shared null-embedding plan) succeeded in {f['success']:.2f} ± {f['sem']:.2f} of "
+                 f"{t['n_scenes']} scenes; ours replans with n = {t['n_candidates']} candidates.")
+    return "\n".join(lines) + "\n"

@@ -16,7 +16,7 @@ import lightning as L
 import torch
 import torch.nn.functional as F
 
-from ise.constants import TASKS
+from ise.constants import ALL_TASKS
 from ise.models import MODE_IDENTIFY, MODE_NULL, MODE_PLAN
 from ise.models.diffusion import VideoDiffusion
 from ise.models.presets import PRESETS
@@ -113,7 +113,7 @@ class VideoDiffusionModule(L.LightningModule):
             m = {name: s / n for (kk, name), (s, n) in self._val_sums.items() if kk == k and n > 0}
             if len(m) < 3:
                 continue
-            task = TASKS[k]
+            task = ALL_TASKS[k]
             self.log(f"val_task/{task}/loss", m["own"])
             self.log(f"val_task/{task}/loss_null_state", m["null"])
             self.log(f"val_task/{task}/loss_cross_state", m["cross"])

@@ -12,7 +12,7 @@ import imageio.v2 as imageio
 import numpy as np
 import torch
 
-from ise.constants import TASKS
+from ise.constants import ALL_TASKS
 from ise.data.datamodule import to_model, to_uint8
 from ise.models import MODE_PLAN
 from ise.stats import mean_sem
@@ -92,5 +92,5 @@ def plan_quality(module, upsampler, clips, full: np.ndarray | None, batch: int =
         for name in ("cond", "null"):
             row[name] = float(np.mean(np.array(res[name])[sel]))
         row["cond_minus_null"], row["cond_minus_null_sem"] = mean_sem(diff[sel])
-        summary["per_task"][TASKS[k]] = row
+        summary["per_task"][ALL_TASKS[k]] = row
     return summary

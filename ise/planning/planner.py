@@ -30,31 +30,35 @@ def autocast(enabled: bool):
     return torch.autocast("cpu", dtype=torch.bfloat16) if enabled else contextlib.nullcontext()
 
 
-def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None, cast_weights: bool = True):
+def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None = None, cast_weights: bool = True,
+                 first_noise: float = 0.0):
     """The Planner of a `train` stage output directory; clear errors when it is missing.
 
     ``sampler``: keywords of the module's ``sample`` (``EvaluateParams.sampler``: steps, solver,
     spacing, guidance scale and steps); None samples with the model's own DDIM settings.
-    ``cast_weights``: see :class:`Planner`."""
+    ``cast_weights``, ``first_noise``: see :class:`Planner`."""
     models_dir = Path(models_dir)
     module = load_module(VideoDiffusionModule, models_dir / "video" / CKPT_FILE).eval()
     sr = None
     if upsample:
         sr = load_module(UpsamplerModule, models_dir / "upsampler" / CKPT_FILE,
                          "run `dvc repro train` (train.sr_steps > 0) or set evaluate.upsample: false").net.eval()
-    return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights)
+    return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights, first_noise=first_noise)
 
 
 class Planner:
     def __init__(self, module, upsampler=None, bf16: bool = False, sampler: dict | None = None,
-                 cast_weights: bool = True):
+                 cast_weights: bool = True, first_noise: float = 0.0):
         """``cast_weights``: under bf16, plan and refine with copies of the networks whose weights are
-        bf16 (false: the fp32 networks, which autocast casts at every call; the same results, slower)."""
+        bf16 (false: the fp32 networks, which autocast casts at every call; the same results, slower).
+        ``first_noise``: σ of the Gaussian noise on the first frame each candidate is conditioned on
+        (model units; ``evaluate.first_frame_noise``), 0: none."""
         self.module, self.bf16 = module, bf16
         cast = bf16 and cast_weights
         self.net = bf16_weights(module.ema) if cast else module.ema  # what planning and refinement run
         self.upsampler = bf16_weights(upsampler) if cast and upsampler is not None else upsampler
         self.sampler = dict(sampler or {})
+        self.first_noise = float(first_noise)
         data = module.hparams.get("data") or {}
         self.state_kind = data.get("state", "raw")
         self.resolution = int(data.get("resolution", 32))
@@ -97,6 +101,14 @@ class Planner:
         return torch.randn((n, cfg.frames, cfg.channels, self.resolution, self.resolution),
                            generator=torch.Generator().manual_seed(seed))
 
+    def conditioning_frame(self, f0: torch.Tensor, seed: int, i: int) -> torch.Tensor:
+        """The first frame candidate i is conditioned on: ``f0`` itself, or with ``first_noise`` on it,
+        drawn from (seed, i) alone (the same for candidate i whatever n)."""
+        if not self.first_noise:
+            return f0
+        g = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, i, 0xF17]).generate_state(1)[0]))
+        return f0 + self.first_noise * torch.randn(f0.shape, generator=g)
+
     @torch.no_grad()
     def sample(self, first: np.ndarray, task: int, states: np.ndarray | None, n: int, seed: int,
                which: list[int] | None = None) -> list[tuple[torch.Tensor, float]]:
@@ -105,7 +117,8 @@ class Planner:
 
         Candidate i starts from row i of :meth:`noise` and is denoised alone (a batch of one, its
         classifier-free pair beside it), so it is a function of the frame, the task, ``states[i]``, the
-        seed and i only: the same plan whatever n it was asked with. (A batched call would make it depend
+        seed and i only: the same plan whatever n it was asked with (with ``first_noise``, candidate i's
+        noisy first frame is drawn from (seed, i) too; its frame 0 is the real frame). (A batched call would make it depend
         on the batch: oneDNN picks other kernels for batch 1 than for larger batches, which changes the
         last bits, under bf16 visibly.) That is what lets runs that ask for different n share candidates
         (:mod:`ise.planning.memo`); it costs ~5 % over one batched call on a 2-core CPU."""
@@ -119,7 +132,8 @@ class Planner:
         for i in which:
             t0 = time.perf_counter()
             with autocast(self.bf16):
-                fut = self.module.sample(f0, task_t, None if st is None else st[i:i + 1], mask, MODE_PLAN,
+                fut = self.module.sample(self.conditioning_frame(f0, seed, i), task_t,
+                                         None if st is None else st[i:i + 1], mask, MODE_PLAN,
                                          net=self.net, noise=noise[i:i + 1], **self.sampler)
             out.append((torch.cat([f0, fut[0].float().clamp(-1, 1)], dim=0), time.perf_counter() - t0))
         return out

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from ise.constants import TASKS
+from ise.constants import task_index
 from ise.envs import oracle_guess
 from ise.planning.planner import autocast
 from ise.planning.refine import gaussian_init, refine_embeddings
@@ -166,7 +166,7 @@ def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rn
         init = gaussian_init(ctx.states, 1 if p.refine_shared else n, rng)
         clips = torch.stack(t.failed_clips[-1:] if p.retrieval_query == "latest" else t.failed_clips)
         with autocast(ctx.planner.bf16):
-            states, losses = refine_embeddings(ctx.planner.module, clips, TASKS.index(ctx.task), init,
+            states, losses = refine_embeddings(ctx.planner.module, clips, task_index(ctx.task), init,
                                                p.refine_steps, p.refine_lr, p.refine_batch,
                                                torch.Generator().manual_seed(_seed(seed, k, 2)), net=ctx.planner.net)
         if p.refine_shared:  # every candidate is conditioned on the one refined embedding
@@ -220,7 +220,7 @@ def _attempt(ctx: TaskContext, scene, p, seed: int, oracle, record: bool, reads_
     n, states, target_row = (1 if k == 0 else v.n), None, None
     if k > 0:
         states, target_row = _belief(ctx, scene, p, seed, k, t, n, np.random.default_rng(_seed(seed, k, 1)), sec, info)
-    task = TASKS.index(ctx.task)
+    task = task_index(ctx.task)
     if ctx.memo is not None:
         low, sec["sampler"] = ctx.memo.sample(ctx.planner, scene.rgb, task, states, n, _seed(seed, k, 0), info)
     else:

@@ -152,6 +152,30 @@ def test_sampling_weights_balance_tasks_and_successes():
     assert np.allclose(only, 1 / 3)
 
 
+def test_task_shares_give_the_named_task_its_share_and_split_the_rest():
+    from ise.data.datamodule import sampling_weights
+
+    # the door's joint model: task 6 (open_door) at 40 %, the suite's five split 60 %
+    task = np.array([0] * 10 + [1] * 4 + [2] * 6 + [3] * 2 + [4] * 2 + [6] * 4)
+    success = np.arange(len(task)) % 2 == 0
+    w = sampling_weights(task, success, True, 0.5, {6: 0.4})
+    assert np.isclose(w.sum(), 1.0)
+    assert np.isclose(w[task == 6].sum(), 0.4)
+    for k in range(5):
+        assert np.isclose(w[task == k].sum(), 0.12)
+    # within a task the success share holds as without shares
+    assert np.isclose(w[(task == 6) & success].sum(), 0.2)
+    plain = sampling_weights(task, success, True, 0.5)
+    assert np.allclose(w[task == 0] / w[task == 0].sum(), plain[task == 0] / plain[task == 0].sum())
+    assert np.isclose(sampling_weights(task, success, True, None, {k: 1 / 6 for k in (0, 1, 2, 3, 4, 6)}).sum(), 1.0)
+    with pytest.raises(ValueError, match="balance_tasks"):
+        sampling_weights(task, success, False, 0.5, {6: 0.4})
+    with pytest.raises(ValueError, match="no training clips"):
+        sampling_weights(task, success, True, 0.5, {5: 0.4})
+    with pytest.raises(ValueError, match="sum to"):
+        sampling_weights(task, success, True, 0.5, {6: 0.7, 0: 0.5})
+
+
 def test_state_skip_starts_at_zero_and_learns_only_where_the_state_is_kept():
     import dataclasses
 

@@ -444,6 +444,35 @@ def test_a_candidate_is_the_same_plan_whatever_n_it_is_asked_with():
     assert np.array_equal(plan["low"][2], three[2])
 
 
+def test_first_frame_noise_conditions_each_candidate_on_its_own_noisy_frame():
+    """With ``first_noise`` each candidate is conditioned on its own noisy first frame, drawn from (seed, i):
+    the same plan whatever n, other than without noise, its frame 0 the real frame; 0 is the noiseless
+    planner exactly."""
+    import torch
+
+    from ise.planning.planner import Planner
+
+    m = _tiny_module()
+    sampler = {"steps": 2, "solver": "dpmpp", "spacing": "trailing", "guidance_scale": 1.0}
+    first = (np.random.default_rng(0).random((16, 16, 3)) * 255).astype(np.uint8)
+    st = np.random.default_rng(1).normal(size=(3, 4)).astype(np.float32)
+    plain = [x for x, _ in Planner(m, None, sampler=sampler).sample(first, 0, st, 3, seed=5)]
+    off = [x for x, _ in Planner(m, None, sampler=sampler, first_noise=0.0).sample(first, 0, st, 3, seed=5)]
+    assert all(torch.equal(a, b) for a, b in zip(plain, off))
+    noisy = Planner(m, None, sampler=sampler, first_noise=0.3)
+    three = [x for x, _ in noisy.sample(first, 0, st, 3, seed=5)]
+    two = [x for x, _ in noisy.sample(first, 0, st[:2], 2, seed=5)]
+    assert all(torch.equal(a, b) for a, b in zip(two, three[:2]))
+    f0 = noisy.to_model_frame(first)
+    assert all(torch.equal(x[0], f0) for x in three)  # the plan starts at the real frame
+    assert all(not torch.equal(a[1:], b[1:]) for a, b in zip(plain, three))  # conditioned on another frame
+    c0, c1 = noisy.conditioning_frame(f0[None], 5, 0), noisy.conditioning_frame(f0[None], 5, 1)
+    assert not torch.equal(c0, c1) and torch.equal(c0, noisy.conditioning_frame(f0[None], 5, 0))
+    assert abs(float((c0 - f0).std()) - 0.3) < 0.03
+    (only,) = noisy.sample(first, 0, st, 3, seed=5, which=[2])
+    assert torch.equal(only[0], three[2])
+
+
 def test_planner_samples_with_the_sampler_it_is_given():
     from ise.planning.planner import Planner
 
