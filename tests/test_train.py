@@ -52,6 +52,28 @@ def test_the_module_takes_the_params_by_name():
     assert h.data == {"state": p.state, "encoder": p.encoder, "resolution": p.resolution, "tasks": list(p.tasks)}
 
 
+def test_an_extra_task_gets_its_own_token_and_its_source_joins_the_data_record(tmp_path):
+    from ise.constants import task_index
+    from ise.data.datamodule import Source
+    from ise.train import n_task_tokens
+
+    assert n_task_tokens(list(TASKS)) == n_task_tokens(["push_bar"]) == 5  # the default model's shape, any subset
+    assert n_task_tokens([*TASKS, "open_door"]) == task_index("open_door") + 1 == 7
+    p = _params().model_copy(update={"guide": False, "tasks": [*TASKS, "open_door"]})
+    assert video_module(p, state_dim=7, emb_dir=Path("unused")).hparams.unet["n_tasks"] == 7
+    raw, emb, door = tmp_path / "raw", tmp_path / "emb", tmp_path / "door"
+    for d in (raw, emb, door / "raw", door / "emb"):
+        d.mkdir(parents=True)
+    (raw / "index.parquet").write_bytes(b"suite")
+    (emb / "push_bar.npz").write_bytes(b"suite embeddings")
+    (door / "raw" / "index.parquet").write_bytes(b"door")
+    (door / "emb" / "open_door.npz").write_bytes(b"door embeddings")
+    alone = data_fingerprint(raw, emb, ["push_bar"])
+    joint = data_fingerprint(raw, emb, ["push_bar"], (Source(door / "raw", door / "emb", ("open_door",)),))
+    assert {k: joint[k] for k in alone} == alone  # the suite's entries as the default model records them
+    assert set(joint) - set(alone) == {f"{door / 'raw'}/index", f"{door / 'raw'}/embeddings/open_door"}
+
+
 def test_the_upsampler_trains_in_fp32_where_cpu_bf16_would_abort():
     assert upsampler_precision("bf16-mixed", "cpu") == "32-true"
     assert upsampler_precision("32-true", "cpu") == "32-true"
