@@ -21,6 +21,9 @@ in any stage's default task list."""
 ALL_TASKS: Final[tuple[str, ...]] = TASKS + EXTRA_TASKS
 """Every task ``make_env`` builds, in the order that numbers them (collection seeds ``index · 10 000 + layout``)."""
 
+DISCRETE_TASKS: Final[tuple[str, ...]] = ("open_box", "turn_faucet")
+"""Tasks whose hidden parameter θ is one of two modes (the others' θ is a real number)."""
+
 
 def task_index(task: str) -> int:
     """The task's id in the video model (its task token) and in collection seeds: its place in
@@ -29,8 +32,8 @@ def task_index(task: str) -> int:
     if task not in ALL_TASKS:
         raise ValueError(f"unknown task {task!r}: choose from {list(ALL_TASKS)}")
     return ALL_TASKS.index(task)
-DISCRETE_TASKS: Final[tuple[str, ...]] = ("open_box", "turn_faucet")
-"""Tasks whose hidden parameter θ is one of two modes (the others' θ is a real number)."""
+
+
 Background = Literal["plain", "pixel_noise", "uniform_noise"]
 BACKGROUNDS: Final[tuple[str, ...]] = ("plain", "pixel_noise", "uniform_noise")
 """The scenes' table and floor textures (`ise.envs.base`): ``plain``, metaworld's wood (what the data is

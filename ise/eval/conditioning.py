@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from ise.constants import CONDITIONS, TASKS, task_index
+from ise.constants import CONDITIONS, task_index
 from ise.data.datamodule import model_states
 from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index

@@ -53,7 +53,7 @@ def door_summary(summaries: dict[str, dict], first_frame_noise: float) -> dict:
     m, e = mean_sem(first)
     table = {"methods": out, "first_attempt": {"success": m, "sem": e, "n": int(len(first))},
              "n_scenes": int(len(first)), "n_initial_failures": int(len(failed)),
-             "n_candidates": int(summaries["ours"].get("n_candidates", 0)), "first_frame_noise": first_frame_noise,
+             "n_candidates": int(summaries["ours"]["n_candidates"]), "first_frame_noise": first_frame_noise,
              "paper": {k: {"success": r["successes"] / r["n"], "n": r["n"]} for k, r in DOOR.items()},
              "random_reference": DOOR_RANDOM}
     if len(failed):

@@ -490,7 +490,7 @@ def door_markdown(t: dict) -> str:
     rows = ["## The push-or-pull door: replanning once after an initial failure", "",
             "The paper's real-robot door (§5.6), simulated: a door that opens only by pushing or only by pulling "
             "(`open_door`), the joint model of its 20 videos beside the suite's (40 / 60 %), Gaussian noise "
-            f"(σ = {t.get('first_frame_noise', float('nan')):g}, model units) on the planner's first frame. "
+            f"(σ = {t['first_frame_noise']:g}, model units) on the planner's first frame. "
             "Scenes whose attempt 0 (the null-embedding plan) failed; the naive planner replans without past "
             "information (the null embedding).", "",
             "| method | success after an initial failure | n | paper |", "|---|---|---|---|"]
