@@ -237,27 +237,35 @@ def latent_context_summary(results: dict[str, dict[str, dict]], tasks) -> dict:
                         raise ValueError(f"{v} and ours on {t} ran different seeds: their trials do not pair")
                     pairs[t] = paired_difference(r[t]["replans"][:n], ours[t]["replans"][:n])
                 out["paired_vs_ours"][v] = pairs
+                # the paper's first claim overall: the variant's normalised replans above ours' 1.0
+                out.setdefault("overall_vs_ours", {})[v] = paired_normalised(r, ours, ours, tasks, f"{v} and ours")
     for ise_v, ac_v in ISE_LATENTS.items():  # the paper's second claim: each -ISE needs fewer replans than its -AC
         if ise_v in out and ac_v in out and all(t in ours for t in tasks):
             out.setdefault("ise_vs_ac", {})[ise_v] = ise_minus_ac(results[ise_v], results[ac_v], ours, tasks)
     return out
 
 
-def ise_minus_ac(ise: dict, ac: dict, ours: dict, tasks) -> dict:
-    """-ISE − -AC: per task paired over their common trials, and overall as the difference of their
-    normalised replans, Σ_t (ise_t − ac_t) / ours_t / n_tasks, with the s.e. of that sum of the tasks'
-    independent paired means (ours' means taken as fixed), separated at 2 s.e."""
+def paired_normalised(a: dict, b: dict, ours: dict, tasks, what: str) -> dict:
+    """a − b: per task paired over their common trials, and overall as the difference of their normalised
+    replans, Σ_t (a_t − b_t) / ours_t / n_tasks, with the s.e. of that sum of the tasks' independent paired
+    means (ours' means taken as fixed), separated at 2 s.e. With b = ours the overall is a's normalised
+    replans − 1."""
     per_task, terms, var = {}, [], 0.0
     for t in tasks:
-        n = min(len(ise[t]["replans"]), len(ac[t]["replans"]))
-        if ise[t]["seeds"][:n] != ac[t]["seeds"][:n]:
-            raise ValueError(f"the -ISE and -AC trials of {t} ran different seeds: they do not pair")
-        d = paired_difference(ise[t]["replans"][:n], ac[t]["replans"][:n])
+        n = min(len(a[t]["replans"]), len(b[t]["replans"]))
+        if a[t]["seeds"][:n] != b[t]["seeds"][:n]:
+            raise ValueError(f"the trials of {what} on {t} ran different seeds: they do not pair")
+        d = paired_difference(a[t]["replans"][:n], b[t]["replans"][:n])
         per_task[t] = d
         terms.append(d["mean"] / ours[t][REPLANS_MEAN])
         var += (d["sem"] / ours[t][REPLANS_MEAN]) ** 2
     mean, sem = float(np.mean(terms)), float(np.sqrt(var) / len(tasks))
     return {"per_task": per_task, "normalised_difference": {"mean": mean, "sem": sem, "separated": bool(abs(mean) > 2 * sem)}}
+
+
+def ise_minus_ac(ise: dict, ac: dict, ours: dict, tasks) -> dict:
+    """-ISE − -AC (:func:`paired_normalised`): the paper's second claim, per task and overall."""
+    return paired_normalised(ise, ac, ours, tasks, "the -ISE and -AC variants")
 
 
 

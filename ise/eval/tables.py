@@ -393,7 +393,8 @@ def latent_context_markdown(table: dict, tasks) -> str:
     lines = ["## Latent-context baselines (HiP-MDP, PEARL)", "",
              "Replans until success (max 13), Table 1's trials (same seeds and θ); normalised: mean over tasks of "
              "variant / ours. Paper's numbers in brackets. -AC: latent-context actor-critic policies with a "
-             "privileged dense reward (`ise/baselines/latent.py`); -ISE: their latent in place of retrieval.", "",
+             "privileged dense reward (`ise/baselines/latent.py`); -ISE: their latent in place of retrieval. Paired "
+             "rows' last column: the difference of the normalised replans, ± its s.e. (ours' means fixed).", "",
              "| method | " + " | ".join(tasks) + " | normalised |", "|---|" + "---|" * (len(tasks) + 1)]
     for v in LATENT_ROWS:
         ref = table["paper"][v]
@@ -407,7 +408,9 @@ def latent_context_markdown(table: dict, tasks) -> str:
                      + f" | {'–' if norm is None else f'{norm:.2f}'} ({ref['normalised']:.2f}) |")
     for v, pairs in table["paired_vs_ours"].items():
         cells = [f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}" for d in (pairs[t] for t in tasks)]
-        lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − Ours (paired) | " + " | ".join(cells) + " | |")
+        o = table.get("overall_vs_ours", {}).get(v, {}).get("normalised_difference")
+        overall = f"{o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''}" if o else ""
+        lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − Ours (paired) | " + " | ".join(cells) + f" | {overall} |")
     for v, d in table.get("ise_vs_ac", {}).items():
         cells = [f"{x['mean']:+.2f} ± {x['sem']:.2f}{' *' if x['separated'] else ''}" for x in (d["per_task"][t] for t in tasks)]
         o = d["normalised_difference"]
@@ -415,7 +418,34 @@ def latent_context_markdown(table: dict, tasks) -> str:
         lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − {ac} (paired) | " + " | ".join(cells)
                      + f" | {o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''} |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    claims = latent_claims(table, tasks)
+    if claims:
+        lines += ["The paper's conclusions, as measured (a claim holds where its paired difference is separated at 2 s.e.):", ""]
+        lines += [f"- {c}" for c in claims] + [""]
     return "\n".join(lines)
+
+
+def latent_claims(table: dict, tasks) -> list[str]:
+    """The latent-context table's two claims in words: ours needs fewer replans than each -AC policy (per
+    task and overall), each -ISE fewer than its -AC (overall), from the paired differences."""
+    out = []
+    for v in ("hipmdp_ac", "pearl_ac"):
+        pairs, o = table["paired_vs_ours"].get(v), table.get("overall_vs_ours", {}).get(v)
+        if pairs is None or o is None:
+            continue
+        won = [t for t in tasks if pairs[t]["separated"] and pairs[t]["mean"] > 0]
+        lost = [t for t in tasks if pairs[t]["separated"] and pairs[t]["mean"] < 0]
+        d = o["normalised_difference"]
+        overall = "yes" if d["separated"] and d["mean"] > 0 else ("reversed" if d["separated"] else "not separated")
+        out.append(f"ours < {paper.LATENT_CONTEXT_METHOD[v]}: separated on {len(won)} of {len(tasks)} tasks"
+                   + (f" ({', '.join(won)})" if won else "") + (f", reversed on {', '.join(lost)}" if lost else "")
+                   + f"; overall {overall} ({d['mean']:+.2f} ± {d['sem']:.2f})")
+    for v, d in table.get("ise_vs_ac", {}).items():
+        n = d["normalised_difference"]
+        ac = paper.LATENT_CONTEXT_METHOD[v].replace("-ISE", "-AC")
+        verdict = "yes" if n["separated"] and n["mean"] < 0 else ("reversed" if n["separated"] else "not separated")
+        out.append(f"{paper.LATENT_CONTEXT_METHOD[v]} < {ac} overall: {verdict} ({n['mean']:+.2f} ± {n['sem']:.2f})")
+    return out
 
 
 def appearance_replans_markdown(summary: dict) -> str:

@@ -58,3 +58,31 @@ def test_each_ise_row_is_paired_with_its_ac_row_per_task_and_overall():
     se = ((d["per_task"]["push_bar"]["sem"] / 3.0) ** 2 + (d["per_task"]["open_box"]["sem"] / 1.0) ** 2) ** 0.5 / 2
     assert d["normalised_difference"]["sem"] == pytest.approx(se)
     assert "| PEARL-ISE − PEARL-AC (paired) | -5.00 ± " in latent_context_markdown(table, TASKS)
+
+
+def test_each_ac_row_is_paired_with_ours_overall_on_the_normalised_scale():
+    """The paper's first claim overall: a row's normalised replans − ours' 1.0, its s.e. from the tasks'
+    paired differences (ours' means fixed), in the paired row's last column."""
+    ours = {"push_bar": _rec([2, 3, 4, 3]), "open_box": _rec([1, 1, 0, 2])}
+    results = {"ours": ours, "hipmdp_ac": {"push_bar": _rec([8, 9, 13, 10]), "open_box": _rec([1, 2, 1, 2])}}
+    table = latent_context_summary(results, TASKS)
+    o = table["overall_vs_ours"]["hipmdp_ac"]["normalised_difference"]
+    assert o["mean"] == pytest.approx(table["normalised"]["hipmdp_ac"] - 1.0)
+    assert o["mean"] == pytest.approx((7.0 / 3.0 + 0.5 / 1.0) / 2)
+    pairs = table["paired_vs_ours"]["hipmdp_ac"]
+    se = ((pairs["push_bar"]["sem"] / 3.0) ** 2 + (pairs["open_box"]["sem"] / 1.0) ** 2) ** 0.5 / 2
+    assert o["sem"] == pytest.approx(se) and o["separated"] == (o["mean"] > 2 * se)
+    row = next(line for line in latent_context_markdown(table, TASKS).splitlines()
+               if line.startswith("| HiP-MDP-AC − Ours (paired) |"))
+    assert row.endswith(f"| {o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''} |")
+    assert "overall_vs_ours" not in latent_context_summary({"hipmdp_ac": results["hipmdp_ac"]}, TASKS)
+
+
+def test_the_two_claims_are_decided_in_words_from_the_paired_differences():
+    ours = {"push_bar": _rec([2, 3, 4, 3]), "open_box": _rec([1, 1, 0, 2])}
+    results = {"ours": ours, "pearl_ac": {"push_bar": _rec([8, 9, 13, 10]), "open_box": _rec([1, 2, 1, 2])},
+               "pearl_ise": {"push_bar": _rec([2, 3, 4, 4]), "open_box": _rec([1, 1, 0, 2])}}
+    md = latent_context_markdown(latent_context_summary(results, TASKS), TASKS)
+    assert "- ours < PEARL-AC: separated on 1 of 2 tasks (push_bar); overall yes (+1.42 ± " in md
+    assert "- PEARL-ISE < PEARL-AC overall: yes (-1.38 ± " in md  # (−6.75 / 3 − 0.5 / 1) / 2
+    assert "HiP-MDP" not in md.split("conclusions, as measured")[1]  # not run: no claim
