@@ -229,19 +229,14 @@ def latent_context_summary(results: dict[str, dict[str, dict]], tasks) -> dict:
                   for t in tasks}
         if all(t in ours for t in tasks):
             out["normalised"][v] = float(np.mean([r[t][REPLANS_MEAN] / ours[t][REPLANS_MEAN] for t in tasks]))
-            if v != "ours":
-                pairs = {}
-                for t in tasks:
-                    n = min(len(r[t]["replans"]), len(ours[t]["replans"]))
-                    if r[t]["seeds"][:n] != ours[t]["seeds"][:n]:
-                        raise ValueError(f"{v} and ours on {t} ran different seeds: their trials do not pair")
-                    pairs[t] = paired_difference(r[t]["replans"][:n], ours[t]["replans"][:n])
-                out["paired_vs_ours"][v] = pairs
-                # the paper's first claim overall: the variant's normalised replans above ours' 1.0
-                out.setdefault("overall_vs_ours", {})[v] = paired_normalised(r, ours, ours, tasks, f"{v} and ours")
+            if v != "ours":  # the paper's first claim, per task and overall (normalised replans − ours' 1.0)
+                d = paired_normalised(r, ours, ours, tasks, f"{v} and ours")
+                out["paired_vs_ours"][v] = d["per_task"]
+                out.setdefault("overall_vs_ours", {})[v] = d["normalised_difference"]
     for ise_v, ac_v in ISE_LATENTS.items():  # the paper's second claim: each -ISE needs fewer replans than its -AC
         if ise_v in out and ac_v in out and all(t in ours for t in tasks):
-            out.setdefault("ise_vs_ac", {})[ise_v] = ise_minus_ac(results[ise_v], results[ac_v], ours, tasks)
+            out.setdefault("ise_vs_ac", {})[ise_v] = paired_normalised(results[ise_v], results[ac_v], ours, tasks,
+                                                                       f"{ise_v} and {ac_v}")
     return out
 
 
@@ -252,21 +247,11 @@ def paired_normalised(a: dict, b: dict, ours: dict, tasks, what: str) -> dict:
     replans − 1."""
     per_task, terms, var = {}, [], 0.0
     for t in tasks:
-        n = min(len(a[t]["replans"]), len(b[t]["replans"]))
-        if a[t]["seeds"][:n] != b[t]["seeds"][:n]:
-            raise ValueError(f"the trials of {what} on {t} ran different seeds: they do not pair")
-        d = paired_difference(a[t]["replans"][:n], b[t]["replans"][:n])
-        per_task[t] = d
+        per_task[t] = d = _pair(a[t], b[t], f"{what} on {t}")
         terms.append(d["mean"] / ours[t][REPLANS_MEAN])
         var += (d["sem"] / ours[t][REPLANS_MEAN]) ** 2
     mean, sem = float(np.mean(terms)), float(np.sqrt(var) / len(tasks))
     return {"per_task": per_task, "normalised_difference": {"mean": mean, "sem": sem, "separated": bool(abs(mean) > 2 * sem)}}
-
-
-def ise_minus_ac(ise: dict, ac: dict, ours: dict, tasks) -> dict:
-    """-ISE − -AC (:func:`paired_normalised`): the paper's second claim, per task and overall."""
-    return paired_normalised(ise, ac, ours, tasks, "the -ISE and -AC variants")
-
 
 
 def _pair(a: dict, b: dict, what: str) -> dict:

@@ -408,7 +408,7 @@ def latent_context_markdown(table: dict, tasks) -> str:
                      + f" | {'–' if norm is None else f'{norm:.2f}'} ({ref['normalised']:.2f}) |")
     for v, pairs in table["paired_vs_ours"].items():
         cells = [f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''}" for d in (pairs[t] for t in tasks)]
-        o = table.get("overall_vs_ours", {}).get(v, {}).get("normalised_difference")
+        o = table.get("overall_vs_ours", {}).get(v)
         overall = f"{o['mean']:+.2f} ± {o['sem']:.2f}{' *' if o['separated'] else ''}" if o else ""
         lines.append(f"| {paper.LATENT_CONTEXT_METHOD[v]} − Ours (paired) | " + " | ".join(cells) + f" | {overall} |")
     for v, d in table.get("ise_vs_ac", {}).items():
@@ -430,12 +430,11 @@ def latent_claims(table: dict, tasks) -> list[str]:
     task and overall), each -ISE fewer than its -AC (overall), from the paired differences."""
     out = []
     for v in ("hipmdp_ac", "pearl_ac"):
-        pairs, o = table["paired_vs_ours"].get(v), table.get("overall_vs_ours", {}).get(v)
-        if pairs is None or o is None:
+        pairs, d = table["paired_vs_ours"].get(v), table.get("overall_vs_ours", {}).get(v)
+        if pairs is None or d is None:
             continue
         won = [t for t in tasks if pairs[t]["separated"] and pairs[t]["mean"] > 0]
         lost = [t for t in tasks if pairs[t]["separated"] and pairs[t]["mean"] < 0]
-        d = o["normalised_difference"]
         overall = "yes" if d["separated"] and d["mean"] > 0 else ("reversed" if d["separated"] else "not separated")
         out.append(f"ours < {paper.LATENT_CONTEXT_METHOD[v]}: separated on {len(won)} of {len(tasks)} tasks"
                    + (f" ({', '.join(won)})" if won else "") + (f", reversed on {', '.join(lost)}" if lost else "")

@@ -66,7 +66,7 @@ def test_each_ac_row_is_paired_with_ours_overall_on_the_normalised_scale():
     ours = {"push_bar": _rec([2, 3, 4, 3]), "open_box": _rec([1, 1, 0, 2])}
     results = {"ours": ours, "hipmdp_ac": {"push_bar": _rec([8, 9, 13, 10]), "open_box": _rec([1, 2, 1, 2])}}
     table = latent_context_summary(results, TASKS)
-    o = table["overall_vs_ours"]["hipmdp_ac"]["normalised_difference"]
+    o = table["overall_vs_ours"]["hipmdp_ac"]
     assert o["mean"] == pytest.approx(table["normalised"]["hipmdp_ac"] - 1.0)
     assert o["mean"] == pytest.approx((7.0 / 3.0 + 0.5 / 1.0) / 2)
     pairs = table["paired_vs_ours"]["hipmdp_ac"]
