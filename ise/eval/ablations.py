@@ -88,7 +88,10 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
                      "status": "ok" if len(results) == len(tasks) else "not run"}
             if point_label != FULL:
                 point["against"] = f"{v} {FULL}"
-                stale = sorted(t for t in results if stamps[label][t] != stamps.get(FULL, {}).get(t))
+                full_stamps = stamps.get(FULL, {})
+                # a subset record without a stamp predates them (2026-12-20): unknown, not different
+                unknown = sorted(t for t in results if stamps[label][t] is None and full_stamps.get(t) is not None)
+                stale = sorted(t for t in results if t not in unknown and stamps[label][t] != full_stamps.get(t))
                 if point["status"] != "ok":
                     point["detail"] = f"no results under {root}: run `make data-scale`"
                 elif stale:  # plans decoded by another calibration than the evaluate stage's: not a pair
@@ -96,8 +99,13 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
                                  detail=f"its plans on {', '.join(stale)} were decoded with another action "
                                         f"calibration than the evaluate stage's (ise/action/calibration.json "
                                         f"changed since): rerun `make data-scale`")
-                elif info is not None:
-                    point["episode_share"] = info["episode_share_all"]
+                else:
+                    if unknown:  # paired as they are, and said so in the table
+                        point["detail"] = (f"the action calibration its plans on {', '.join(unknown)} were decoded with "
+                                           "is not recorded (results from before records carried it): paired as they "
+                                           "are; rerun `make data-scale` to check")
+                    if info is not None:
+                        point["episode_share"] = info["episode_share_all"]
             points.append(point)
     return points
 

@@ -233,7 +233,8 @@ def runtime_markdown(s: dict) -> str:
         f"≈ {paper.EXECUTE_SECONDS:.0f} s). The paper's flow is shown under action; its numbers are on an "
         f"{paper.RUNTIME_GPU}. total_over_avdc = total / avdc total. `sampler` is the diffusion sampler's time "
         "(`evaluate.solver`: DDIM or DPM-Solver++; the paper's is DDIM). per_attempt = total + execute: the wall seconds of one "
-        "attempt on this machine, its execution simulated.",
+        "attempt, its execution simulated. Seconds are those of the host that ran the trials (CPUs of one machine "
+        "kind differ up to 4×; `docs/results.md` says which ran them): compare variants by total_over_avdc.",
         "",
         _md_table(["variant", *RUNTIME_COLUMNS], rows),
         "## Time to first success (s)",
