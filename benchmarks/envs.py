@@ -4,7 +4,10 @@ Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json [--
 
 ``--tasks`` measures some tasks only and keeps the other tasks' rows of ``--out`` (each row has its date).
 
-Step time is measured with the scripted correct-guess policy running (physics + policy), frame time
+Step time is measured with the scripted correct-guess policy running (physics + policy), both through
+metaworld's ``env.step`` (``ms_per_step``) and through ``env.advance``, the same step without the
+observation that the rollouts use (``ms_per_advance``; ``advance_over_step``: the median ratio of the two
+on the same episodes, measured side by side); frame time
 as RGB renders of the same states (the design §3 fast recipe); depth and segmentation are reported too.
 The machine is shared and noisy: medians over repeats, not a timed test.
 """
@@ -30,19 +33,20 @@ from ise.envs.calibration import eval_hidden  # noqa: E402
 
 def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
     env = make_env(task, image_size=size)
-    step_ms, rgb_ms, depth_ms, seg_ms = [], [], [], []
+    step_ms, advance_ms, rgb_ms, depth_ms, seg_ms = [], [], [], [], []
     for r in range(repeats):
         theta = eval_hidden(task, 900_000 + r)
-        env.reset(seed=900_000 + r, options={"hidden": theta})
-        policy = make_policy(task, oracle_guess(task, theta))
-        env.render()  # first render creates the GL context: not timed
-        t0 = time.perf_counter()
-        n = 0
-        for n in range(1, steps + 1):
-            env.step(policy(env))
-            if env.curr_path_length >= env.max_path_length:
-                break
-        step_ms.append(1e3 * (time.perf_counter() - t0) / n)
+        for step, acc in ((env.step, step_ms), (env.advance, advance_ms)):  # the same episode both ways
+            env.reset(seed=900_000 + r, options={"hidden": theta})
+            policy = make_policy(task, oracle_guess(task, theta))
+            env.render()  # first render creates the GL context: not timed
+            t0 = time.perf_counter()
+            n = 0
+            for n in range(1, steps + 1):
+                step(policy(env))
+                if env.curr_path_length >= env.max_path_length:
+                    break
+            acc.append(1e3 * (time.perf_counter() - t0) / n)
         for fn, acc in ((env.render, rgb_ms), (env.render_depth, depth_ms), (lambda: env.render_segmentation("object"), seg_ms)):
             t0 = time.perf_counter()
             for _ in range(20):
@@ -51,7 +55,9 @@ def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
     default_ms = _default_render_ms(env, size)
     env.close()
     med = lambda xs: round(statistics.median(xs), 3)  # noqa: E731
-    return {"ms_per_step": med(step_ms), "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
+    return {"ms_per_step": med(step_ms), "ms_per_advance": med(advance_ms),
+            "advance_over_step": round(statistics.median(a / s for a, s in zip(advance_ms, step_ms)), 3),
+            "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
             "ms_per_segmentation": med(seg_ms), "ms_per_frame_mujoco_defaults": round(default_ms, 3),
             "image_size": size, "date": datetime.date.today().isoformat()}
 
@@ -87,7 +93,8 @@ def main(argv: list[str] | None = None) -> None:
     result = {**old, **{t: bench_task(t, args.size, args.steps, args.repeats) for t in args.tasks}}
     result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version()}
     for t in args.tasks:
-        print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_frame']:6.2f} ms/frame "
+        print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_advance']:7.3f} ms/advance "
+              f"({result[t]['advance_over_step']:.2f}×)  {result[t]['ms_per_frame']:6.2f} ms/frame "
               f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f}; "
               f"MuJoCo defaults {result[t]['ms_per_frame_mujoco_defaults']:.1f} ms/frame)")
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -225,6 +225,32 @@ class SysIdEnv(SawyerXYZEnv):
         self.data.qvel[:] = 0.0
         self.data.qacc_warmstart[:] = 0.0
 
+    def advance(self, action: np.ndarray) -> bool:
+        """One control step of metaworld's :meth:`step` without its observation and reward; returns success.
+
+        The same physics, in the same order: the mocap moves by the clipped action, the gripper gets
+        ``±action[3]``, ``frame_skip`` substeps run, then the kinematics are recomputed and the success
+        updated. What is skipped (``_get_obs``, its clip, ``_prev_obs``) writes nothing the simulation
+        reads, so a rollout of ``advance`` is state-for-state the one of ``step``
+        (``tests/envs/test_advance.py``). A rollout reads only the success, and building the observation
+        took about a third of its time (``benchmarks/envs.py``: ``ms_per_step`` against ``ms_per_advance``).
+        """
+        if len(action) != 4:
+            raise ValueError(f"actions have 4 entries (dx, dy, dz, grip), got {len(action)}")
+        self.set_xyz_action(action[:3])
+        if self.curr_path_length >= self.max_path_length:
+            raise ValueError("You must reset the env manually once truncate==True")
+        self.do_simulation([action[-1], -action[-1]], n_frames=self.frame_skip)
+        self.curr_path_length += 1
+        for site in self._target_site_config:
+            self._set_pos_site(*site)
+        if self._did_see_sim_exception:  # metaworld's step: an unstable simulation never succeeds
+            return False
+        mujoco.mj_forward(self.model, self.data)
+        if not self.success:
+            self.success = bool(self._update_success())
+        return self.success
+
     def evaluate_state(self, obs: np.ndarray, action: np.ndarray) -> tuple[float, dict[str, Any]]:
         if not self.success:
             self.success = bool(self._update_success())

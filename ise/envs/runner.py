@@ -59,8 +59,7 @@ def rollout(
     frames, steps = ([env.render()], [0]) if render else ([], [])
     success, t = False, 0
     for t in range(1, env.max_path_length + 1):
-        _, _, _, _, info = env.step(policy(env))
-        success = bool(info["success"])
+        success = env.advance(policy(env))  # step without the observation (SysIdEnv.advance)
         if render and (t % frame_stride == 0 or success or t == env.max_path_length):
             frames.append(env.render())
             steps.append(t)
@@ -102,9 +101,8 @@ def _rollout_even(env, guess, n_frames: int, policy, keep=None, keep_on_success=
     snaps = [_snapshot(env)]
     success, t = False, 0
     for t in range(1, env.max_path_length + 1):
-        _, _, _, _, info = env.step(policy(env))
+        success = env.advance(policy(env))
         snaps.append(_snapshot(env))
-        success = bool(info["success"])
         if success:
             break
     steps = even_steps(t, n_frames)
