@@ -30,3 +30,24 @@ def cpu_profile() -> dict:
     elif native == "amx" and capped & {"avx512", "avx512_core", "avx512_core_bf16"}:
         profile = "avx512-emulated"
     return {"profile": profile, "model": model, "flags": flags, "caps": caps, "cores": os.cpu_count()}
+
+
+def sgemm_gflops(n: int = 2048, threads: int = 2, repeats: int = 10) -> float:
+    """The host's speed on a reference: GFLOP/s of an ``n``² fp32 matrix product on ``threads`` threads
+    (machines of this project's kind range from ~30 to ~124 at the defaults). Recorded beside a
+    benchmark's timings, so that figures from a slower host are read as such; the thread count is restored."""
+    import time
+
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        a, b = torch.randn(n, n), torch.randn(n, n)
+        a @ b  # warm-up
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            a @ b
+        return round(2 * n**3 * repeats / (time.perf_counter() - t0) / 1e9, 1)
+    finally:
+        torch.set_num_threads(before)

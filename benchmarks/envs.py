@@ -19,13 +19,17 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks.cpu, run as a script
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import datetime  # noqa: E402
 
+from benchmarks.cpu import sgemm_gflops  # noqa: E402
 from ise.constants import EXTRA_TASKS, TASKS  # noqa: E402
 from ise.envs import make_env, make_policy, oracle_guess  # noqa: E402
 from ise.envs.calibration import eval_hidden  # noqa: E402
@@ -91,7 +95,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     old = json.loads(args.out.read_text()) if args.out.exists() else {}
     result = {**old, **{t: bench_task(t, args.size, args.steps, args.repeats) for t in args.tasks}}
-    result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version()}
+    result["_machine"] = {"processor": platform.processor() or platform.machine(), "python": platform.python_version(),
+                          "sgemm_gflops": sgemm_gflops(), "date": datetime.date.today().isoformat()}
     for t in args.tasks:
         print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_advance']:7.3f} ms/advance "
               f"({result[t]['advance_over_step']:.2f}×)  {result[t]['ms_per_frame']:6.2f} ms/frame "
