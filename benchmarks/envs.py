@@ -7,7 +7,9 @@ Usage: MUJOCO_GL=egl python benchmarks/envs.py --out reports/bench/envs.json [--
 Step time is measured with the scripted correct-guess policy running (physics + policy), both through
 metaworld's ``env.step`` (``ms_per_step``) and through ``env.advance``, the same step without the
 observation that the rollouts use (``ms_per_advance``; ``advance_over_step``: the median ratio of the two
-on the same episodes, measured side by side); frame time
+on the same episodes, measured side by side), and one failed execution as a policy trial runs it
+(``ms_per_failed_rollout``: the whole horizon, 8 of 16 frames rendered; the same through ``step``
+beside it); frame time
 as RGB renders of the same states (the design §3 fast recipe); depth and segmentation are reported too.
 The machine is shared and noisy: medians over repeats, not a timed test.
 """
@@ -31,7 +33,8 @@ import datetime  # noqa: E402
 
 from benchmarks.cpu import sgemm_gflops  # noqa: E402
 from ise.constants import EXTRA_TASKS, TASKS  # noqa: E402
-from ise.envs import make_env, make_policy, oracle_guess  # noqa: E402
+from ise.encoders import subsample_indices  # noqa: E402
+from ise.envs import SPECS, make_env, make_policy, oracle_guess, rollout  # noqa: E402
 from ise.envs.calibration import eval_hidden  # noqa: E402
 
 
@@ -56,14 +59,53 @@ def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
             for _ in range(20):
                 fn()
             acc.append(1e3 * (time.perf_counter() - t0) / 20)
+    rollout_ms = _rollout_ms(env, task, repeats)
     default_ms = _default_render_ms(env, size)
     env.close()
     med = lambda xs: round(statistics.median(xs), 3)  # noqa: E731
     return {"ms_per_step": med(step_ms), "ms_per_advance": med(advance_ms),
             "advance_over_step": round(statistics.median(a / s for a, s in zip(advance_ms, step_ms)), 3),
-            "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
+            **rollout_ms, "ms_per_frame": med(rgb_ms), "ms_per_depth": med(depth_ms),
             "ms_per_segmentation": med(seg_ms), "ms_per_frame_mujoco_defaults": round(default_ms, 3),
             "image_size": size, "date": datetime.date.today().isoformat()}
+
+
+class _StepEnv:
+    """``env`` whose ``advance`` is metaworld's ``step`` (how rollouts stepped before ``SysIdEnv.advance``)."""
+
+    def __init__(self, env):
+        self._env = env
+
+    def __getattr__(self, name):
+        return getattr(self._env, name)
+
+    def advance(self, action) -> bool:
+        return bool(self._env.step(action)[4]["success"])
+
+
+def _rollout_ms(env, task: str, repeats: int) -> dict:
+    """One failed execution as a policy trial runs it (the whole horizon, 16 frames of which the 8 the
+    history feature reads are rendered), through ``advance`` and through ``step``, alternating."""
+    spec = SPECS[task]
+    keep = subsample_indices(16, 8)
+    times: dict[str, list[float]] = {"advance": [], "step": []}
+    for r in range(repeats):
+        theta = eval_hidden(task, 900_000 + r)
+        right = oracle_guess(task, theta)
+        if spec.continuous:
+            half = 0.5 * (spec.guess_high - spec.guess_low)
+            guess = right - half if right - half >= spec.guess_low else right + half
+        else:
+            guess = next(m for m in spec.modes if m != right)
+        for kind, e in (("advance", env), ("step", _StepEnv(env))):
+            env.reset(seed=900_000 + r, options={"hidden": theta})
+            t0 = time.perf_counter()
+            rollout(e, guess, n_frames=16, keep=keep)
+            times[kind].append(1e3 * (time.perf_counter() - t0))
+    med = statistics.median
+    return {"ms_per_failed_rollout": round(med(times["advance"]), 1),
+            "ms_per_failed_rollout_step": round(med(times["step"]), 1),
+            "failed_rollout_advance_over_step": round(med(a / s for a, s in zip(times["advance"], times["step"])), 3)}
 
 
 def _default_render_ms(env, size: int) -> float:
@@ -99,7 +141,8 @@ def main(argv: list[str] | None = None) -> None:
                           "sgemm_gflops": sgemm_gflops(), "date": datetime.date.today().isoformat()}
     for t in args.tasks:
         print(f"{t:12s} {result[t]['ms_per_step']:7.3f} ms/step  {result[t]['ms_per_advance']:7.3f} ms/advance "
-              f"({result[t]['advance_over_step']:.2f}×)  {result[t]['ms_per_frame']:6.2f} ms/frame "
+              f"({result[t]['advance_over_step']:.2f}×)  failed rollout {result[t]['ms_per_failed_rollout']:.0f} ms "
+              f"({result[t]['failed_rollout_advance_over_step']:.2f}× step's)  {result[t]['ms_per_frame']:6.2f} ms/frame "
               f"(depth {result[t]['ms_per_depth']:.2f}, seg {result[t]['ms_per_segmentation']:.2f}; "
               f"MuJoCo defaults {result[t]['ms_per_frame_mujoco_defaults']:.1f} ms/frame)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
