@@ -142,12 +142,17 @@ def _ray_job(init: tuple, job: Job) -> dict:
 
 
 def _run_local(jobs: list[Job], workers: int, init: tuple) -> Iterator[dict]:
-    with mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=init) as pool:
+    if not jobs:  # every trial finished (a resumed run, a sweep point that reuses evaluate's): no pool to start
+        return
+    # at most one process per job: each spawned worker imports torch, lightning and MuJoCo anew (seconds)
+    with mp.get_context("spawn").Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=init) as pool:
         yield from pool.imap_unordered(run_job, jobs)
 
 
 def _run_ray(jobs: list[Job], p, init: tuple) -> Iterator[dict]:
     """One Ray task per job on the cluster at ``p.ray_address`` (None: a local instance of ``p.workers`` CPUs)."""
+    if not jobs:  # nothing pending: no Ray instance to start
+        return
     try:
         import ray
     except ImportError as e:

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from ise.deps import code_sha1, reachable_files
-from ise.eval import cache
+from ise.eval import cache, evaluate
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -83,3 +83,22 @@ def test_the_memo_root_keeps_the_namespace_in_use_and_the_most_recently_used_oth
     ns = paths["memo_namespace"]
     assert (root / ns / ".used").exists() and sorted(d.name for d in root.iterdir()) == sorted([ns, "c", "d"])
     assert cache.with_memo({"memo": None}, {}) == {"memo": None}  # no memo root: nothing touched
+
+
+def test_nothing_pending_starts_no_worker_pool_and_few_jobs_start_as_many_workers(monkeypatch):
+    sizes = []
+
+    class _Context:
+        def Pool(self, n, **kw):  # noqa: N802 (multiprocessing's name)
+            sizes.append(n)
+            raise RuntimeError("stop here: only the pool size is under test")
+
+    monkeypatch.setattr(evaluate.mp, "get_context", lambda method: _Context())
+    assert list(evaluate._run_local([], 2, ())) == []  # a resumed run: no process spawned
+    assert list(evaluate._run_ray([], None, ())) == []  # nor a Ray instance started
+    job = evaluate.Job("push_bar", 0, 200000, ("ours",), False)
+    with pytest.raises(RuntimeError, match="stop here"):
+        list(evaluate._run_local([job], 2, ()))
+    with pytest.raises(RuntimeError, match="stop here"):
+        list(evaluate._run_local([job] * 5, 2, ()))
+    assert sizes == [1, 2]
