@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import time
 from pathlib import Path
 
 FLAGS = ("avx2", "fma", "avx512f", "avx512_bf16", "avx512_vnni", "avx_vnni", "amx_bf16", "amx_tile")
@@ -36,9 +37,7 @@ def sgemm_gflops(n: int = 2048, threads: int = 2, repeats: int = 10) -> float:
     """The host's speed on a reference: GFLOP/s of an ``n``² fp32 matrix product on ``threads`` threads
     (machines of this project's kind range from ~30 to ~124 at the defaults). Recorded beside a
     benchmark's timings, so that figures from a slower host are read as such; the thread count is restored."""
-    import time
-
-    import torch
+    import torch  # heavy: only when measured
 
     before = torch.get_num_threads()
     torch.set_num_threads(threads)

@@ -34,8 +34,9 @@ import datetime  # noqa: E402
 from benchmarks.cpu import sgemm_gflops  # noqa: E402
 from ise.constants import EXTRA_TASKS, TASKS  # noqa: E402
 from ise.encoders import subsample_indices  # noqa: E402
-from ise.envs import SPECS, make_env, make_policy, oracle_guess, rollout  # noqa: E402
+from ise.envs import make_env, make_policy, oracle_guess, rollout  # noqa: E402
 from ise.envs.calibration import eval_hidden  # noqa: E402
+from ise.eval.appearance import wrong_guess  # noqa: E402
 
 
 def bench_task(task: str, size: int, steps: int, repeats: int) -> dict:
@@ -86,17 +87,13 @@ class _StepEnv:
 def _rollout_ms(env, task: str, repeats: int) -> dict:
     """One failed execution as a policy trial runs it (the whole horizon, 16 frames of which the 8 the
     history feature reads are rendered), through ``advance`` and through ``step``, alternating."""
-    spec = SPECS[task]
     keep = subsample_indices(16, 8)
     times: dict[str, list[float]] = {"advance": [], "step": []}
     for r in range(repeats):
         theta = eval_hidden(task, 900_000 + r)
-        right = oracle_guess(task, theta)
-        if spec.continuous:
-            half = 0.5 * (spec.guess_high - spec.guess_low)
-            guess = right - half if right - half >= spec.guess_low else right + half
-        else:
-            guess = next(m for m in spec.modes if m != right)
+        guess, ro = wrong_guess(env, task, 900_000 + r, theta)  # the appearance stage's: one that fails here
+        if guess is None or ro.length != env.max_path_length:
+            raise RuntimeError(f"{task}, seed {900_000 + r}: no guess that fails over the whole horizon")
         for kind, e in (("advance", env), ("step", _StepEnv(env))):
             env.reset(seed=900_000 + r, options={"hidden": theta})
             t0 = time.perf_counter()

@@ -6,20 +6,11 @@ import numpy as np
 import pytest
 
 from ise.constants import ALL_TASKS
-from ise.envs import SPECS, make_env, make_policy, oracle_guess
+from ise.envs import make_env, make_policy, oracle_guess
 from ise.envs.calibration import eval_hidden
+from ise.eval.appearance import wrong_guess
 
 pytestmark = pytest.mark.sim
-
-
-def _wrong_guess(task: str, theta):
-    """A guess that fails (the whole horizon runs, through contacts): off by half the range, or another mode."""
-    spec = SPECS[task]
-    right = oracle_guess(task, theta)
-    if not spec.continuous:
-        return next(m for m in spec.modes if m != right)
-    half = 0.5 * (spec.guess_high - spec.guess_low)
-    return right - half if right - half >= spec.guess_low else right + half
 
 
 def _trajectory(env, task: str, seed: int, theta, guess, lean: bool, steps: int) -> tuple[list, list]:
@@ -43,7 +34,9 @@ def test_advance_is_step_state_for_state(task):
     try:
         seed = 4242
         theta = eval_hidden(task, seed)
-        for guess in (oracle_guess(task, theta), _wrong_guess(task, theta)):
+        wrong, _ = wrong_guess(env, task, seed, theta)  # a guess that fails in this scene: the whole horizon, contacts
+        assert wrong is not None
+        for guess in (oracle_guess(task, theta), wrong):
             s_step, ok_step = _trajectory(env, task, seed, theta, guess, lean=False, steps=300)
             s_adv, ok_adv = _trajectory(env, task, seed, theta, guess, lean=True, steps=300)
             assert ok_step == ok_adv, f"{task}, guess {guess}: success differs between step and advance"
