@@ -14,7 +14,7 @@ from typing import Any
 
 from ise.constants import CKPT_FILE
 
-__all__ = ["CheckpointError", "CKPT_FILE", "load_module", "read_checkpoint"]
+__all__ = ["CheckpointError", "CKPT_FILE", "fix_hint", "load_module", "read_checkpoint"]
 
 _UNREADABLE = (RuntimeError, EOFError, IndexError, KeyError, ValueError, pickle.UnpicklingError, zipfile.BadZipFile,
                AttributeError, TypeError)
@@ -25,7 +25,8 @@ class CheckpointError(FileNotFoundError):
     """A checkpoint the stage needs is missing or unreadable (the message says how to restore it)."""
 
 
-def _fix(path: Path) -> str:
+def fix_hint(path: Path) -> str:
+    """How to get the checkpoint at ``path`` back (restore from the DVC cache, or retrain)."""
     return (f"restore it with `dvc checkout {path.parent.parent}` (the DVC cache keeps the trained one), or delete "
             f"{path.parent} and run `dvc repro train` to train afresh")
 
@@ -41,9 +42,9 @@ def read_checkpoint(path: str | Path) -> dict:
         ckpt = torch.load(path, map_location="cpu", weights_only=False)
     except _UNREADABLE as err:
         raise CheckpointError(f"checkpoint {path} is unreadable ({type(err).__name__}: {err}): the file is corrupt "
-                              f"or truncated; {_fix(path)}") from err
+                              f"or truncated; {fix_hint(path)}") from err
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
-        raise CheckpointError(f"checkpoint {path} is not a Lightning checkpoint (no state_dict); {_fix(path)}")
+        raise CheckpointError(f"checkpoint {path} is not a Lightning checkpoint (no state_dict); {fix_hint(path)}")
     return ckpt
 
 
@@ -58,4 +59,4 @@ def load_module(cls: Any, path: str | Path, missing_hint: str = "run `dvc repro 
         return cls.load_from_checkpoint(path, map_location="cpu")
     except _UNREADABLE as err:
         raise CheckpointError(f"checkpoint {path} does not hold a {cls.__name__} ({type(err).__name__}: {err}); "
-                              f"{_fix(path)}") from err
+                              f"{fix_hint(path)}") from err

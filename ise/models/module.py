@@ -20,6 +20,7 @@ from ise.constants import ALL_TASKS
 from ise.models import MODE_IDENTIFY, MODE_NULL, MODE_PLAN
 from ise.models.diffusion import VideoDiffusion
 from ise.models.presets import PRESETS
+from ise.models.sampling import PlanSampler
 from ise.params import default
 from ise.models.unet import UNetConfig, make_network
 from ise.models.upsampler import Upsampler
@@ -29,7 +30,10 @@ def _train(key: str):
     return default("train", key)
 
 
-class VideoDiffusionModule(L.LightningModule):
+class VideoDiffusionModule(PlanSampler, L.LightningModule):
+    """Trains the planner / identification model; plans with :meth:`PlanSampler.sample` (shared with
+    :class:`ise.models.sampling.TrainedVideoModel`, what evaluation loads without Lightning)."""
+
     def __init__(self, unet: dict, lr: float = PRESETS["default"]["lr"], ema_decay: float = _train("ema_decay"),
                  p_drop_state: float = _train("p_drop_state"), p_drop_mode: float = _train("p_drop_mode"),
                  num_timesteps: int = _train("num_timesteps"), sampling_steps: int = _train("sampling_steps"),
@@ -130,44 +134,6 @@ class VideoDiffusionModule(L.LightningModule):
         rest = [p for p in self.net.parameters() if id(p) not in ids]
         groups = [{"params": rest}] + ([{"params": state, "lr": self.hparams.lr * mult}] if state else [])
         return torch.optim.Adam(groups, lr=self.hparams.lr, betas=(0.9, 0.99))
-
-    # ------------------------------------------------------------------ sampling
-    @torch.no_grad()
-    def sample(self, first: torch.Tensor, task: torch.Tensor, state: torch.Tensor | None = None,
-               state_mask: torch.Tensor | None = None, mode: int = MODE_PLAN,
-               generator: torch.Generator | None = None, guidance_scale: float | None = None,
-               use_ema: bool = True, steps: int | None = None, solver: str = _train("sampling_solver"),
-               spacing: str = _train("sampling_spacing"), guidance_steps: int | None = None,
-               net: torch.nn.Module | None = None, noise: torch.Tensor | None = None) -> torch.Tensor:
-        """Plans: (b, 7, 3, h, w) future frames in [−1, 1] given first frames (b, 3, h, w).
-
-        ``steps`` (None: the trained ``sampling_steps``), ``solver``, ``spacing`` and ``guidance_steps``
-        choose the sampler (:meth:`VideoDiffusion.sample`). ``net``: the network to sample with instead
-        of the EMA (``use_ema``) or the trained one, e.g. the planner's bf16-weight copy of the EMA.
-        ``noise``: the starting noise (b, 7, 3, h, w) (None: drawn from ``generator``)."""
-        net = net if net is not None else (self.ema if use_ema else self.net)
-        b = first.shape[0]
-        modes = torch.full((b,), mode, dtype=torch.long, device=first.device)
-        scale = self.hparams.guidance_scale if guidance_scale is None else guidance_scale
-        if state is None:  # the null embedding: guidance would only repeat the same prediction
-            scale = 0.0
-
-        def cond(x, t):
-            return net(x, first, t, task, state, state_mask, modes)
-
-        def null(x, t):
-            return net(x, first, t, task, None, None, modes)
-
-        def pair(x, t):  # conditioned and null in one call: a masked-out state is the null embedding
-            mask = torch.ones(b, dtype=torch.bool, device=first.device) if state_mask is None else state_mask
-            off = torch.zeros_like(mask)
-            v = net(torch.cat([x, x]), torch.cat([first, first]), torch.cat([t, t]), torch.cat([task, task]),
-                    torch.cat([state, state]), torch.cat([mask, off]), torch.cat([modes, modes]))
-            return v[:b], v[b:]
-
-        shape = (b, net.cfg.frames, net.cfg.channels, *first.shape[-2:])
-        return self.diffusion.sample(cond, shape, generator, first.device, null, scale, steps=steps, pair_fn=pair,
-                                     solver=solver, spacing=spacing, guidance_steps=guidance_steps, noise=noise)
 
 
 class UpsamplerModule(L.LightningModule):

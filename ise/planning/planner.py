@@ -1,7 +1,8 @@
 """The Video Plan Generator at evaluation time: the trained model, its upsampler and its state space.
 
 :func:`load_planner` reads ``data/models/video/last.ckpt`` (EMA weights) and
-``data/models/upsampler/last.ckpt``. :meth:`Planner.plan` turns the real first frame and n state
+``data/models/upsampler/last.ckpt`` into plain torch modules (:mod:`ise.models.sampling`: no Lightning
+import in evaluation). :meth:`Planner.plan` turns the real first frame and n state
 vectors (or the null embedding) into n 8-frame plans: DDIM (or the sampler it is given) at the
 diffusion resolution, then super-resolution to the frame size. Sampling runs under bf16 autocast on
 AMX CPUs (as training did), with copies of the networks whose weights are already bf16
@@ -21,8 +22,7 @@ from ise.data.datamodule import resize_video, to_model, to_uint8
 from ise.encoders import subsample_indices
 from ise.constants import CKPT_FILE
 from ise.models import MODE_PLAN
-from ise.models.checkpoint import load_module
-from ise.models.module import UpsamplerModule, VideoDiffusionModule
+from ise.models.sampling import load_upsampler, load_video_model
 from ise.models.precision import bf16_weights, has_amx
 
 
@@ -38,11 +38,11 @@ def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None =
     spacing, guidance scale and steps); None samples with the model's own DDIM settings.
     ``cast_weights``, ``first_noise``: see :class:`Planner`."""
     models_dir = Path(models_dir)
-    module = load_module(VideoDiffusionModule, models_dir / "video" / CKPT_FILE).eval()
+    module = load_video_model(models_dir / "video" / CKPT_FILE)
     sr = None
     if upsample:
-        sr = load_module(UpsamplerModule, models_dir / "upsampler" / CKPT_FILE,
-                         "run `dvc repro train` (train.sr_steps > 0) or set evaluate.upsample: false").net.eval()
+        sr = load_upsampler(models_dir / "upsampler" / CKPT_FILE,
+                            "run `dvc repro train` (train.sr_steps > 0) or set evaluate.upsample: false")
     return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights, first_noise=first_noise)
 
 

@@ -29,7 +29,8 @@ def refine_embeddings(module, videos: torch.Tensor, task: int, init: np.ndarray,
     """Refine each row of ``init`` (n, D) independently on the failed interactions ``videos``.
 
     Args:
-        module: a :class:`ise.models.module.VideoDiffusionModule` (its EMA network is used, frozen).
+        module: the video model (:class:`ise.models.sampling.TrainedVideoModel`, or the Lightning module
+            that trained it): its EMA network is used, frozen.
         videos: float (k, 8, 3, r, r) in [−1, 1]: the observed failed interactions at the model's size.
         task: task index.
         init: (n, D) initial embeddings.
