@@ -4,7 +4,7 @@ Usage: python benchmarks/pipeline.py [--profile NAME] [--stages calibrate collec
 
 Runs ``dvc repro --single-item <stage>`` for every stage of dvc.yaml in pipeline order (the same work
 as one ``dvc repro``: a stage that is up to date takes ~1 s and is recorded as skipped), times each,
-and merges ``{profile: {"cpu": ..., "stages": {stage: seconds}, "skipped": [...], "total_min": ...,
+and merges ``{profile: {"cpu": ..., "sgemm_gflops": ..., "stages": {stage: seconds}, "skipped": [...], "total_min": ...,
 "date": ...}}`` into the JSON, with ``fresh_clone_min`` (calibrate left out: a fresh clone has its outputs)
 and ``without_sweeps_fresh_clone_min`` (the sweep_<axis> stages left out too). ``--force`` reruns stages that are up to date (``dvc repro --force``).
 The profile name defaults to the CPU's: ``amx`` (amx_bf16 in /proc/cpuinfo), ``avx512`` or ``avx2``,
@@ -26,7 +26,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.cpu import cpu_profile  # noqa: E402
+from benchmarks.cpu import cpu_profile, sgemm_gflops  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> None:
     stages = args.stages or order
     data = json.loads(args.out.read_text()) if args.out.exists() else {}
     rec = data.get(profile, {}) if args.stages else {}
-    rec.update({"cpu": cpu, "date": datetime.date.today().isoformat()})
+    # the host's speed on a reference product, under the same ISA caps as the stages (hosts of one kind differ)
+    rec.update({"cpu": cpu, "date": datetime.date.today().isoformat(), "sgemm_gflops": sgemm_gflops()})
     rec.setdefault("stages", {})
     rec.setdefault("skipped", [])
     for stage in stages:
