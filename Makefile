@@ -19,6 +19,8 @@ TORCH := torch==2.13.0
 # on a machine without the local CPU wheel (otherwise PyPI serves the multi-GB CUDA build).
 TORCH_PIP_ARGS ?=
 PYTEST_ARGS ?=
+# pytest-xdist processes (the suite uses ~1.2 of 2 cores run serially); 0 runs the tests in one process
+PYTEST_WORKERS ?= 2
 # Stage commands in dvc.yaml call `python ...`: put the venv first on PATH so they get its interpreter.
 VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
@@ -104,7 +106,7 @@ door: venv check-egl
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.
 test: venv check-egl
-	$(VENV_PATH) "$(VPY)" -m pytest -q $(PYTEST_ARGS)
+	$(VENV_PATH) "$(VPY)" -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal $(PYTEST_ARGS)
 
 bench: venv check-egl
 	$(VENV_PATH) "$(VPY)" benchmarks/envs.py --out reports/bench/envs.json

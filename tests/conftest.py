@@ -42,3 +42,17 @@ def tiny_data(tmp_path_factory):
         subprocess.run([sys.executable, *args, "--params", str(params)], cwd=ROOT, env=env, check=True, timeout=900,
                        capture_output=True)
     return {"dir": d, "params": params, "raw": d / "raw", "emb": d / "emb"}
+
+
+# the stage smoke chain takes ~8 of the suite's ~20 CPU minutes on two AVX2 cores: it goes first, so that
+# under `make test`'s two pytest-xdist workers the other worker runs the rest beside it (a last-started long
+# test would run alone at the end)
+_FIRST = ("tests/smoke/test_data_stages.py",)
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        path = Path(str(item.path)).relative_to(ROOT).as_posix()
+        return 0 if path in _FIRST else 1 if item.get_closest_marker("slow") else 2
+
+    items.sort(key=rank)  # stable: the collection order within each rank
