@@ -81,7 +81,7 @@ train:
   min_snr_gamma: 5.0
   snr_floor: 1.0        # floor of the x0-space loss weight (1: high-noise steps weighted ~1 instead of ~SNR)
   guidance_scale: 2.0   # classifier-free guidance over the embedding (w of v_null + (1+w)(v - v_null)); 0 = off (the paper's); 2 chosen from {1, 2, 3} by the conditioning measurement
-  precision: auto       # auto: bf16 on GPU / AMX CPUs, else fp32
+  precision: auto       # auto: bf16 on GPU / CPUs with native bf16 (AMX, AVX512-BF16), else fp32
   accelerator: auto
   devices: auto
   strategy: auto        # e.g. ddp with devices: 8 for multi-GPU

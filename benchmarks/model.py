@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.cpu import cpu_profile  # noqa: E402
+from ise.models.precision import native_bf16  # noqa: E402
 from ise.models import MODE_PLAN  # noqa: E402
 from ise.models.diffusion import VideoDiffusion  # noqa: E402
 from ise.models.presets import PRESETS  # noqa: E402
@@ -54,10 +55,6 @@ def _median(fn, repeats: int) -> float:
         fn()
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
-
-
-def native_bf16(cpu: dict) -> bool:
-    return bool({"amx_bf16", "avx512_bf16"} & set(cpu["flags"])) and not cpu["profile"].endswith("-emulated")
 
 
 def bench_preset(p: dict, repeats: int, precisions: list[str], step: bool = True) -> dict:
@@ -116,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     torch.set_flush_denormal(True)  # as the train stage (EMA of zero-initialised layers)
     cpu = cpu_profile()
-    precisions = (["bf16"] if native_bf16(cpu) else []) + ["fp32"]
+    precisions = (["bf16"] if native_bf16() else []) + ["fp32"]  # as precision: auto decides
     t_start = time.perf_counter()
     rec = {"cpu": cpu, "threads": torch.get_num_threads(), "date": datetime.date.today().isoformat(),
            "precisions": precisions}

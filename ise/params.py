@@ -311,7 +311,7 @@ class TrainParams(SectionModel):
     (the paper's default). 2: chosen from w ∈ {1, 2, 3} by the conditioning measurement on its own scene
     seeds (disjoint from Table 1's), docs/results.md."""
     precision: Literal["auto", "bf16-mixed", "32-true", "16-mixed"] = "auto"
-    """`auto`: bf16 autocast on GPUs and on CPUs with AMX-BF16, fp32 elsewhere."""
+    """`auto`: bf16 autocast on GPUs and on CPUs with native bf16 (AMX-BF16, AVX512-BF16), fp32 elsewhere."""
     accelerator: str = "auto"
     """Lightning accelerator (`auto`, `cpu`, `gpu`)."""
     devices: int | str = "auto"

@@ -73,16 +73,16 @@ MEMO_KEYS = ("upsample", "first_frame_noise", "sampling_steps", "solver", "times
 
 def memo_namespace(setting: dict) -> str:
     """The memo namespace of a video setting (:func:`video_setting`): its :data:`MEMO_KEYS` and what the
-    numbers depend on here (torch, MuJoCo, the CPU's instruction set and AMX, which turns on bf16 plans:
+    numbers depend on here (torch, MuJoCo, the CPU's instruction set and whether it runs bf16 natively, which turns on bf16 plans:
     plans computed on another CPU differ in their last bits)."""
     import mujoco
     import torch
 
-    from ise.models.precision import has_amx
+    from ise.models.precision import native_bf16
 
     ns = {k: setting.get(k) for k in MEMO_KEYS}
     ns["platform"] = {"torch": torch.__version__, "mujoco": mujoco.__version__,
-                      "cpu": torch.backends.cpu.get_cpu_capability(), "amx": has_amx()}
+                      "cpu": torch.backends.cpu.get_cpu_capability(), "bf16": native_bf16()}
     return setting_hash(ns)
 
 

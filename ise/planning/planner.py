@@ -23,7 +23,7 @@ from ise.encoders import subsample_indices
 from ise.constants import CKPT_FILE
 from ise.models import MODE_PLAN
 from ise.models.sampling import load_upsampler, load_video_model
-from ise.models.precision import bf16_weights, has_amx
+from ise.models.precision import bf16_weights, native_bf16
 
 
 def autocast(enabled: bool):
@@ -43,7 +43,7 @@ def load_planner(models_dir: Path, upsample: bool = True, sampler: dict | None =
     if upsample:
         sr = load_upsampler(models_dir / "upsampler" / CKPT_FILE,
                             "run `dvc repro train` (train.sr_steps > 0) or set evaluate.upsample: false")
-    return Planner(module, sr, bf16=has_amx(), sampler=sampler, cast_weights=cast_weights, first_noise=first_noise)
+    return Planner(module, sr, bf16=native_bf16(), sampler=sampler, cast_weights=cast_weights, first_noise=first_noise)
 
 
 class Planner:

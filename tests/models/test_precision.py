@@ -6,7 +6,7 @@ import torch
 
 from ise.models import MODE_IDENTIFY
 from ise.models.module import VideoDiffusionModule
-from ise.models.precision import bf16_weights
+from ise.models.precision import bf16_weights, native_bf16, resolve_precision
 from ise.models.upsampler import Upsampler
 from ise.planning.planner import autocast
 
@@ -58,3 +58,20 @@ def test_bf16_upsampler_copy_upsamples_alike():
     with torch.no_grad(), autocast(True):
         a, b = up(low), bf16_weights(up)(low)
     assert torch.equal(a, b) and np.isfinite(a.float().numpy()).all()
+
+
+def test_bf16_is_native_on_amx_and_avx512_bf16_unless_the_environment_caps_torch_below_it():
+    amx = "flags : fpu avx2 fma avx512f avx512_bf16 amx_bf16 amx_tile"
+    zen4 = "flags : fpu avx2 fma avx512f avx512_bf16 avx512_vnni"
+    avx2 = "flags : fpu avx2 fma f16c"
+    assert native_bf16(amx, {}) and native_bf16(zen4, {})
+    assert not native_bf16(avx2, {}) and not native_bf16("flags : avx512f avx512_vnni", {})  # no bf16 instructions
+    emulated = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2"}  # issue 27's AVX2 profile
+    assert not native_bf16(amx, emulated) and not native_bf16(zen4, emulated)
+    assert not native_bf16(zen4, {"ONEDNN_MAX_CPU_ISA": "AVX512_CORE"})  # oneDNN's convolutions without bf16
+    assert not native_bf16(zen4, {"ATEN_CPU_CAPABILITY": "default"})
+    assert native_bf16(amx, {"ONEDNN_MAX_CPU_ISA": "AVX512_CORE_BF16", "ATEN_CPU_CAPABILITY": "avx512"})
+    assert native_bf16(amx, {"ONEDNN_MAX_CPU_ISA": "ALL"})
+    # precision: auto follows it on a CPU; an explicit precision is kept
+    assert resolve_precision("auto", "cpu") == ("bf16-mixed" if native_bf16() else "32-true")
+    assert resolve_precision("32-true", "cpu") == "32-true"
