@@ -30,9 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.cpu import cpu_profile  # noqa: E402
-from ise.models.precision import native_bf16  # noqa: E402
 from ise.models import MODE_PLAN  # noqa: E402
 from ise.models.diffusion import VideoDiffusion  # noqa: E402
+from ise.models.precision import native_bf16  # noqa: E402
 from ise.models.presets import PRESETS  # noqa: E402
 from ise.models.unet import UNetConfig, VideoUNet  # noqa: E402
 from ise.models.upsampler import Upsampler  # noqa: E402

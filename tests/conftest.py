@@ -44,7 +44,7 @@ def tiny_data(tmp_path_factory):
     return {"dir": d, "params": params, "raw": d / "raw", "emb": d / "emb"}
 
 
-# the stage smoke chain takes ~8 of the suite's ~20 CPU minutes on two AVX2 cores: it goes first, so that
+# the stage smoke chain takes ~8 of the suite's ~22 minutes run serially on two AVX2 cores: it goes first, so that
 # under `make test`'s two pytest-xdist workers the other worker runs the rest beside it (a last-started long
 # test would run alone at the end)
 _FIRST = ("tests/smoke/test_data_stages.py",)

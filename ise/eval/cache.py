@@ -73,8 +73,8 @@ MEMO_KEYS = ("upsample", "first_frame_noise", "sampling_steps", "solver", "times
 
 def memo_namespace(setting: dict) -> str:
     """The memo namespace of a video setting (:func:`video_setting`): its :data:`MEMO_KEYS` and what the
-    numbers depend on here (torch, MuJoCo, the CPU's instruction set and whether it runs bf16 natively, which turns on bf16 plans:
-    plans computed on another CPU differ in their last bits)."""
+    numbers depend on here (torch, MuJoCo, the CPU's instruction set and whether it runs bf16 natively,
+    which turns on bf16 plans: plans computed on another CPU differ in their last bits)."""
     import mujoco
     import torch
 

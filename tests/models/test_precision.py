@@ -60,7 +60,7 @@ def test_bf16_upsampler_copy_upsamples_alike():
     assert torch.equal(a, b) and np.isfinite(a.float().numpy()).all()
 
 
-def test_bf16_is_native_on_amx_and_avx512_bf16_unless_the_environment_caps_torch_below_it():
+def test_bf16_is_native_on_amx_and_avx512_bf16_unless_the_environment_caps_torch_below_it(monkeypatch):
     amx = "flags : fpu avx2 fma avx512f avx512_bf16 amx_bf16 amx_tile"
     zen4 = "flags : fpu avx2 fma avx512f avx512_bf16 avx512_vnni"
     avx2 = "flags : fpu avx2 fma f16c"
@@ -72,6 +72,10 @@ def test_bf16_is_native_on_amx_and_avx512_bf16_unless_the_environment_caps_torch
     assert not native_bf16(zen4, {"ATEN_CPU_CAPABILITY": "default"})
     assert native_bf16(amx, {"ONEDNN_MAX_CPU_ISA": "AVX512_CORE_BF16", "ATEN_CPU_CAPABILITY": "avx512"})
     assert native_bf16(amx, {"ONEDNN_MAX_CPU_ISA": "ALL"})
-    # precision: auto follows it on a CPU; an explicit precision is kept
-    assert resolve_precision("auto", "cpu") == ("bf16-mixed" if native_bf16() else "32-true")
-    assert resolve_precision("32-true", "cpu") == "32-true"
+    # precision: auto follows it on a CPU, whatever this host has; an explicit precision is kept
+    import ise.models.precision as precision
+
+    for native, expected in ((True, "bf16-mixed"), (False, "32-true")):
+        monkeypatch.setattr(precision, "native_bf16", lambda native=native: native)
+        assert resolve_precision("auto", "cpu") == expected
+        assert resolve_precision("32-true", "cpu") == "32-true"
