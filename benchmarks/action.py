@@ -10,9 +10,12 @@ decoding error against the guess that produced each video (continuous: mean abso
 within the calibration tolerance of `reports/calibration/summary.json`, and within ±4 mm for the brick;
 discrete: exact match), the end-to-end success of executing the guess decoded from each *success*
 video with the scripted controller (also split into videos of the correct guess and the others), and
-seconds per decode. `--fit` first fits the calibration constants on the train videos' native features
-and writes them to `--calibration` (by default the committed `ise/action/calibration.json`, which the
-`evaluate` stage depends on). This is a measurement, not a DVC stage: it reads `data/raw` and writes a
+seconds per decode. `--fit` first fits the calibration constants on the train videos' features and
+writes them to `--calibration` (by default the committed `ise/action/calibration.json`, which the
+`evaluate` stage depends on), each task at the resolution that file records for it (`fit_resolution`;
+absent: native), or at `--fit-on` for every task measured. The committed file has slide brick fitted on
+degraded frames (its plans' decoding follows the embedding better so, measured by the conditioning
+stage: docs/results.md), the other tasks on native ones, so a plain `--fit` refits it as committed. This is a measurement, not a DVC stage: it reads `data/raw` and writes a
 report, and the one product of it the pipeline uses, the calibration, is committed.
 """
 
@@ -41,6 +44,15 @@ from ise.params import load_section
 
 log = logging.getLogger("action")
 RESOLUTIONS = ("native", "degraded")
+
+
+def fit_resolutions(tasks, recorded: dict[str, str], fit_on: str | None) -> dict[str, str]:
+    """Per task, the frames its constants are fitted on: ``fit_on`` for all when given, else the
+    resolution the calibration file records for the task (``fit_resolution``: "native" or "degraded to
+    N²"), native when it records none."""
+    if fit_on is not None:
+        return {t: fit_on for t in tasks}
+    return {t: "degraded" if recorded.get(t, "native").startswith("degraded") else "native" for t in tasks}
 
 
 def degrade(plan: np.ndarray, size: int) -> np.ndarray:
@@ -133,8 +145,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--calibration", default=str(CALIBRATION_PATH))
     parser.add_argument("--calibration-summary", default="reports/calibration/summary.json")
     parser.add_argument("--fit", action="store_true", help="fit the calibration on the train videos first")
-    parser.add_argument("--fit-on", choices=RESOLUTIONS, default="native",
-                        help="fit on the native frames or on frames degraded to action_bench.degrade_size (the plans' detail)")
+    parser.add_argument("--fit-on", choices=RESOLUTIONS, default=None,
+                        help="fit every measured task on the native frames or on frames degraded to "
+                             "action_bench.degrade_size (the plans' detail); default: each task's fit_resolution "
+                             "in --calibration (native where it records none)")
     parser.add_argument("--max-per-task", type=int, default=None, help="override action_bench.max_per_task")
     parser.add_argument("--tasks", nargs="+", default=None, choices=TASKS,
                         help="override action_bench.tasks; the other tasks keep their entries in --out and --calibration")
@@ -150,7 +164,13 @@ def main(argv: list[str] | None = None) -> None:
     index = read_index(Path(args.raw) / "index.parquet")
     rng = np.random.default_rng(p.seed)
     report, calibration, fitted_on = {}, {}, {}
-    for task in args.tasks or bench.tasks:
+    tasks = args.tasks or bench.tasks
+    recorded = json.loads(Path(args.calibration).read_text()).get("fit_resolution", {}) \
+        if Path(args.calibration).exists() else {}
+    fit_on = fit_resolutions(tasks, recorded, args.fit_on)
+    if args.fit:
+        log.info("fitting on: %s", fit_on)
+    for task in tasks:
         rows = index[index["task"] == task]
         if rows.empty:
             raise ValueError(f"task {task} has no episodes in {args.raw}/index.parquet: collect it first")
@@ -163,9 +183,9 @@ def main(argv: list[str] | None = None) -> None:
         t0 = time.perf_counter()
         r, calib = measure_task(task, sel, Path(args.raw), p, (sel["split"] == "train").to_numpy(),
                                 args.calibration, args.fit, tolerances.get(task, {}).get("tolerance") or 0.0,
-                                bench.degrade_size, args.fit_on)
+                                bench.degrade_size, fit_on[task])
         if args.fit:
-            r["fit_on"] = args.fit_on
+            r["fit_on"] = fit_on[task]
         r["tolerance"] = tolerances.get(task, {}).get("tolerance")
         r["n_train_videos"], r["seconds_total"] = int((sel["split"] == "train").sum()), round(time.perf_counter() - t0, 1)
         report[task], calibration[task] = r, calib
@@ -179,9 +199,9 @@ def main(argv: list[str] | None = None) -> None:
         old = json.loads(path.read_text()) if path.exists() else {}
         # fitted_on_data: the videos each task was fitted on (ise.action.check_fitted_data compares a
         # collection with them); fit_resolution: per task, since a refit of some tasks keeps the others'
-        what = "native" if args.fit_on == "native" else f"degraded to {bench.degrade_size}²"
+        what = {t: "native" if fit_on[t] == "native" else f"degraded to {bench.degrade_size}²" for t in calibration}
         path.write_text(json.dumps({"fitted_on": "train split ground-truth videos, at fit_resolution (absent: native 128²)",
-                                    "fit_resolution": {**old.get("fit_resolution", {}), **{t: what for t in calibration}},
+                                    "fit_resolution": {**old.get("fit_resolution", {}), **what},
                                     "fitted_on_data": {**old.get("fitted_on_data", {}), **fitted_on},
                                     "params": p.model_dump(), "tasks": {**old.get("tasks", {}), **calibration}},
                                    indent=1, sort_keys=True) + "\n")

@@ -1,9 +1,12 @@
 """The committed action calibration records the videos it was fitted on, and a collection can be checked
-against them (`ise.action.check_fitted_data`; the evaluate stage reports it)."""
+against them (`ise.action.check_fitted_data`; the evaluate stage reports it), and `benchmarks/action.py --fit`
+refits each task at the resolution the file records."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+from pathlib import Path
 
 import pandas as pd
 
@@ -50,3 +53,22 @@ def test_the_committed_calibration_records_its_fit_data_for_every_task():
     assert set(data) == set(load_calibration()) == set(TASKS)
     for task, rec in data.items():
         assert rec["n_videos"] == len(rec["keys"]) > 0 and all(k.startswith(task) for k in rec["keys"]), task
+
+
+def _action_benchmark():
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "action.py"
+    spec = importlib.util.spec_from_file_location("action_benchmark", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_plain_refit_fits_each_task_at_the_resolution_its_calibration_records():
+    fit_resolutions = _action_benchmark().fit_resolutions
+    recorded = {"slide_brick": "degraded to 32²", "push_bar": "native"}
+    assert fit_resolutions(["slide_brick", "push_bar", "open_box"], recorded, None) == \
+        {"slide_brick": "degraded", "push_bar": "native", "open_box": "native"}
+    assert fit_resolutions(["slide_brick", "open_box"], recorded, "native") == {"slide_brick": "native", "open_box": "native"}
+    # the committed file: slide brick's constants from degraded frames (docs/results.md), the others native
+    committed = json.loads(CALIBRATION_PATH.read_text()).get("fit_resolution", {})
+    assert fit_resolutions(TASKS, committed, None) == {t: "degraded" if t == "slide_brick" else "native" for t in TASKS}
