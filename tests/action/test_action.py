@@ -293,8 +293,8 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
         assert result.success
         plan = result.frames[subsample_indices(16, N_PLAN_FRAMES)]
         assert np.array_equal(plan[0], obs["rgb"])
-        decoded = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
-                              goal=env.visible_state().get("goal"))
+        goal = env.visible_state().get("goal")
+        decoded = decode_plan(task, plan, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist, goal=goal)
     finally:
         env.close()
     assert decoded.subgoals.shape == (N_PLAN_FRAMES, 3)
@@ -304,8 +304,19 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
     if isinstance(guess, str):
         assert decoded.guess == guess
     else:
-        # inside the success tolerance (reports/calibration/summary.json: pick 0.075, brick 0.005)
-        assert abs(decoded.guess - guess) < {"pick_bar": 0.02, "slide_brick": 0.003}[task]
+        # inside the success tolerance (reports/calibration/summary.json: pick 0.075, brick 0.005); slide
+        # brick's constants are fitted on frames degraded to the plans' 32² (calibration.json's fit_resolution:
+        # held-out native MAE 2.5 mm, degraded 2.8 mm), so its bound is the tolerance itself, at both
+        bound = {"pick_bar": 0.02, "slide_brick": 0.005}[task]
+        assert abs(decoded.guess - guess) < bound
+        if task == "slide_brick":
+            import cv2
+
+            blurred = np.stack([cv2.resize(cv2.resize(f, (32, 32), interpolation=cv2.INTER_AREA), f.shape[1::-1],
+                                           interpolation=cv2.INTER_CUBIC) for f in plan])
+            again = decode_plan(task, blurred, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
+                                goal=goal)
+            assert abs(again.guess - guess) < bound
 
 
 def test_contact_frame_is_read_from_frame_one_so_a_generated_plans_offset_is_not_contact():
