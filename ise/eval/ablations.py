@@ -89,21 +89,20 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
             if point_label != FULL:
                 point["against"] = f"{v} {FULL}"
                 full_stamps = stamps.get(FULL, {})
-                # a subset record without a stamp predates them (2026-12-20): unknown, not different
+                # a subset record without a stamp predates them (2026-12-20); the calibration has changed since
+                # (slide brick's refit, 2026-12-21), so it cannot be paired with stamped records either
                 unknown = sorted(t for t in results if stamps[label][t] is None and full_stamps.get(t) is not None)
-                stale = sorted(t for t in results if t not in unknown and stamps[label][t] != full_stamps.get(t))
+                stale = sorted(t for t in results if stamps[label][t] != full_stamps.get(t))
                 if point["status"] != "ok":
                     point["detail"] = f"no results under {root}: run `make data-scale`"
-                elif stale:  # plans decoded by another calibration than the evaluate stage's: not a pair
-                    point.update(status="stale", results={},
-                                 detail=f"its plans on {', '.join(stale)} were decoded with another action "
-                                        f"calibration than the evaluate stage's (ise/action/calibration.json "
-                                        f"changed since): rerun `make data-scale`")
+                elif stale:  # plans decoded by another (or an unrecorded) calibration than the evaluate stage's
+                    other = [t for t in stale if t not in unknown]
+                    why = [f"its plans on {', '.join(other)} were decoded with another action calibration than "
+                           f"the evaluate stage's (ise/action/calibration.json changed since)"] if other else []
+                    why += [f"the action calibration its plans on {', '.join(unknown)} were decoded with is not "
+                            f"recorded (results from before records carried it)"] if unknown else []
+                    point.update(status="stale", results={}, detail="; ".join(why) + ": rerun `make data-scale`")
                 else:
-                    if unknown:  # paired as they are, and said so in the table
-                        point["detail"] = (f"the action calibration its plans on {', '.join(unknown)} were decoded with "
-                                           "is not recorded (results from before records carried it): paired as they "
-                                           "are; rerun `make data-scale` to check")
                     if info is not None:
                         point["episode_share"] = info["episode_share_all"]
             points.append(point)

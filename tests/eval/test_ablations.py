@@ -150,14 +150,17 @@ def test_a_data_scale_point_decoded_with_another_calibration_is_stale_not_paired
     assert "stale" in ablations.markdown({"data_scale": s}, TASKS)
 
 
-def test_a_data_scale_point_without_a_calibration_stamp_is_paired_and_flagged(tmp_path):
+def test_a_data_scale_point_without_a_calibration_stamp_is_not_paired_with_stamped_ones(tmp_path):
     full, scale = tmp_path / "eval", tmp_path / "data_scale"
     for task in TASKS:
         _eval_record(full, "ours", task, [1, 2, 1, 2], calibration="new")
         _eval_record(scale / "eval", "ours", task, [3, 4, 3, 4])  # recorded before the stamp existed
-    points = {p["value"]: p for p in ablations.load_data_scale(full, scale, ["ours"], "28%", TASKS)}
-    assert points["ours 28%"]["status"] == "ok" and set(points["ours 28%"]["results"]) == set(TASKS)
+        _eval_record(scale / "eval", "bc", task, [6, 7, 6, 7])  # no plans: no stamp either side, still paired
+        _eval_record(full, "bc", task, [5, 6, 5, 6])
+    points = {p["value"]: p for p in ablations.load_data_scale(full, scale, ["ours", "bc"], "28%", TASKS)}
+    assert points["ours 28%"]["status"] == "stale" and points["ours 28%"]["results"] == {}
     assert "not recorded" in points["ours 28%"]["detail"] and "make data-scale" in points["ours 28%"]["detail"]
+    assert points["bc 28%"]["status"] == "ok" and set(points["bc 28%"]["results"]) == set(TASKS)
     s = ablations.summarise({"data_scale": list(points.values())}, TASKS)["data_scale"]
-    assert s["points"]["ours 28%"]["normalised"] == pytest.approx(3.5 / 1.5)
+    assert s["points"]["ours 28%"]["normalised"] is None
     assert "not recorded" in ablations.markdown({"data_scale": s}, TASKS)
