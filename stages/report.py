@@ -125,6 +125,23 @@ def main(argv: list[str] | None = None) -> None:
     log.info("wrote %s (%d of %d eval files missing)", out, len(missing), len(p.variants) * len(summary["tasks"]))
 
 
+def calibration_stale(records: Path, eval_dir: Path, variants, tasks) -> list[str]:
+    """The ``variant/task`` cells of an appendix pipeline's evaluate-style records (``records/<v>/<t>.json``)
+    whose plans were decoded with another action calibration than the evaluate stage's record of the same
+    cell (``action_calibration_sha1``; an unrecorded stamp against a recorded one counts as another).
+    Cells without a record on either side are left out."""
+    out = []
+    for v in variants:
+        for t in tasks:
+            a, b = records / v / f"{t}.json", eval_dir / v / f"{t}.json"
+            if a.exists() and b.exists():
+                sa = json.loads(a.read_text()).get("action_calibration_sha1")
+                sb = json.loads(b.read_text()).get("action_calibration_sha1")
+                if sa != sb:
+                    out.append(f"{v}/{t}")
+    return out
+
+
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
                    tasks=TASKS, appearance_replans_summary: Path | None = None,
                    noisy_backgrounds_summary: Path | None = None, door_summary: Path | None = None) -> None:
@@ -145,6 +162,15 @@ def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: P
         if appearance_replans_summary.exists():
             summary = json.loads(appearance_replans_summary.read_text())
             md.append(tables.appearance_replans_markdown(summary))
+            if eval_dir is not None:
+                stale = calibration_stale(appearance_replans_summary.parent / "eval", eval_dir,
+                                          summary.get("variants", []), summary.get("tasks", []))
+                summary = {**summary, "stale": stale}
+                if stale:
+                    log.warning("appearance replans: %s decoded with another action calibration", ", ".join(stale))
+                    md.append(f"**Stale**: {', '.join(stale)} were decoded with another action calibration than the "
+                              "evaluate stage's (ise/action/calibration.json changed since), and the default rows are "
+                              "that run's evaluate records, not today's Table 1: rerun `make appearance-replans`.\n")
             data["appearance_replans"] = summary
         else:
             log.warning("%s not found: no unseen-appearance replans (run `make appearance-replans`)",

@@ -3,6 +3,7 @@ with its embeddings, made once per session when a test asks for it (tests/baseli
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -22,6 +23,19 @@ def write_params(path: Path, **overrides) -> Path:
         params[name].update(values)
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
+
+
+def _load_script(relpath: str):
+    spec = importlib.util.spec_from_file_location(Path(relpath).stem + "_script", ROOT / relpath)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def load_script():
+    """``load_script("stages/report.py")``: a repository script (a stage, a benchmark) imported as a module."""
+    return _load_script
 
 
 @pytest.fixture(scope="session")

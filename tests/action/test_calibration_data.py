@@ -4,9 +4,7 @@ refits each task at the resolution the file records."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pandas as pd
 
@@ -55,16 +53,8 @@ def test_the_committed_calibration_records_its_fit_data_for_every_task():
         assert rec["n_videos"] == len(rec["keys"]) > 0 and all(k.startswith(task) for k in rec["keys"]), task
 
 
-def _action_benchmark():
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "action.py"
-    spec = importlib.util.spec_from_file_location("action_benchmark", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_a_plain_refit_fits_each_task_at_the_resolution_its_calibration_records():
-    fit_resolutions = _action_benchmark().fit_resolutions
+def test_a_plain_refit_fits_each_task_at_the_resolution_its_calibration_records(load_script):
+    fit_resolutions = load_script("benchmarks/action.py").fit_resolutions
     recorded = {"slide_brick": "degraded to 32²", "push_bar": "native"}
     assert fit_resolutions(["slide_brick", "push_bar", "open_box"], recorded, None) == \
         {"slide_brick": "degraded", "push_bar": "native", "open_box": "native"}

@@ -3,7 +3,6 @@ numbers (normalised by the default point, paired differences against it)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -18,15 +17,8 @@ ROOT = Path(__file__).resolve().parents[2]
 TASKS = ["push_bar", "open_box"]
 
 
-def _sweep_stage():
-    spec = importlib.util.spec_from_file_location("sweep_stage", ROOT / "stages" / "sweep.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_a_point_changes_only_its_key_and_the_default_point_shares_the_evaluate_setting(tmp_path):
-    stage = _sweep_stage()
+def test_a_point_changes_only_its_key_and_the_default_point_shares_the_evaluate_setting(tmp_path, load_script):
+    stage = load_script("stages/sweep.py")
     p = load_section(ROOT / "params.yaml", "evaluate")
     action = load_section(ROOT / "params.yaml", "action")
     sweeps = load_section(ROOT / "params.yaml", "sweeps")
@@ -51,8 +43,8 @@ def test_a_point_changes_only_its_key_and_the_default_point_shares_the_evaluate_
         stage.point_params(p, sweeps, "tau", "0.3")
 
 
-def test_reuse_copies_only_missing_trials_below_t(tmp_path):
-    stage = _sweep_stage()
+def test_reuse_copies_only_missing_trials_below_t(tmp_path, load_script):
+    stage = load_script("stages/sweep.py")
     src, dst = tmp_path / "eval", tmp_path / "point"
     (src / "ours").mkdir(parents=True)
     (src / "ours" / "push_bar.jsonl").write_text("".join(json.dumps({"trial": i, "replans": i}) + "\n" for i in range(5))

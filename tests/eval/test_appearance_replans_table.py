@@ -1,7 +1,11 @@
 """The appendix's unseen-appearance replanning table: each variant's unseen trials paired with the evaluate
-stage's default-appearance trials on the same seeds, over the same first T, and avdc − ours on each."""
+stage's default-appearance trials on the same seeds, over the same first T, and avdc − ours on each; the report
+flags it stale where its plans were decoded with another action calibration than the evaluate stage's."""
 
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import pytest
 
@@ -54,3 +58,36 @@ def test_the_params_take_video_variants_and_an_unseen_appearance_only():
         with pytest.raises(ValueError, match=match):
             AppearanceReplansParams.model_validate(bad)
     assert load_section("params.yaml", "appearance_replans").n_trials >= 30  # the issue's T
+
+
+def _write(path: Path, replans: list[int], calibration: str | None) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = {**_rec(replans), "task": path.stem, "variant": path.parent.name, "n_trials": len(replans),
+           "replans_mean": sum(replans) / len(replans), "replans_sem": 0.5, "success_rate": 1.0}
+    if calibration is not None:
+        rec["action_calibration_sha1"] = calibration
+    path.write_text(json.dumps(rec))
+
+
+def test_the_report_flags_cells_decoded_with_another_calibration_than_the_evaluate_stages(tmp_path, load_script):
+    stage = load_script("stages/report.py")
+    mine, ev = tmp_path / "appearance_replans" / "eval", tmp_path / "eval"
+    for v in ("ours", "avdc"):
+        for t in TASKS:
+            _write(ev / v / f"{t}.json", [1, 2, 3], "new")
+            _write(mine / v / f"{t}.json", [3, 4, 5], "old" if (v, t) == ("ours", "open_box") else
+                   (None if (v, t) == ("avdc", "push_bar") else "new"))
+    assert stage.calibration_stale(mine, ev, ["ours", "avdc"], TASKS) == ["ours/open_box", "avdc/push_bar"]
+    (ev / "avdc" / "open_box.json").unlink()  # no evaluate record: nothing to compare, not flagged
+    assert stage.calibration_stale(mine, ev, ["ours", "avdc"], TASKS) == ["ours/open_box", "avdc/push_bar"]
+
+    unseen = {v: {t: json.loads((mine / v / f"{t}.json").read_text()) for t in TASKS} for v in ("ours", "avdc")}
+    summary = appearance_replans_summary(unseen, unseen, ["ours", "avdc"], TASKS, "randomized")
+    (tmp_path / "appearance_replans" / "summary.json").write_text(json.dumps(summary))
+    out = tmp_path / "tables"
+    out.mkdir()
+    stage.write_appendix(out, tmp_path / "none.json", tmp_path / "none.json", ev, TASKS,
+                         tmp_path / "appearance_replans" / "summary.json")
+    md = (out / "appendix.md").read_text()
+    assert "**Stale**: ours/open_box, avdc/push_bar" in md and "make appearance-replans" in md
+    assert json.loads((out / "appendix.json").read_text())["appearance_replans"]["stale"] == ["ours/open_box", "avdc/push_bar"]

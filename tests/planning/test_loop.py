@@ -371,20 +371,9 @@ def test_the_masked_and_feature_kernels_reject_within_the_trials_scene():
         ctx.env.close()
 
 
-def _old_path():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "evaluate_speed.py"
-    spec = importlib.util.spec_from_file_location("evaluate_speed", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.sim
 @pytest.mark.parametrize("task", ["open_box", "push_bar"])
-def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
+def test_the_faster_trial_loop_gives_the_old_loops_guesses(task, load_script):
     """The speed-up (variants together, attempt 0 shared, fewer frames rendered, calibration loaded
     once) leaves every attempt's guess, success, choice and retrieval as the old loop had them."""
     from ise.action import load_calibration
@@ -392,7 +381,7 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task):
     from ise.params import EvaluateParams
     from ise.planning.replanner import VARIANTS, run_trials
 
-    bench = _old_path()
+    bench = load_script("benchmarks/evaluate_speed.py")
     ctx = _tiny_context(task)
     # the old loop predates match_layout and refine_shared (it refines one draw per candidate)
     p = EvaluateParams(max_attempts=4, refine_steps=2, match_layout=False, refine_shared=False)
