@@ -297,7 +297,8 @@ def test_collect_then_encode(tmp_path):
           "--noisy-backgrounds", str(tmp_path / "noisy" / "summary.json"),
           "--out", str(tmp_path / "tables")], tmp_path)
     abl = json.loads((tmp_path / "tables" / "ablations.json").read_text())
-    assert json.loads((tmp_path / "tables" / "appendix.json").read_text())["appearance_replans"] == ar
+    # decoded with the evaluate stage's calibration: nothing stale
+    assert json.loads((tmp_path / "tables" / "appendix.json").read_text())["appearance_replans"] == {**ar, "stale": []}
     assert "## Replanning on an unseen object appearance" in (tmp_path / "tables" / "appendix.md").read_text()
     appendix = json.loads((tmp_path / "tables" / "appendix.json").read_text())
     assert appendix["noisy_backgrounds"]["masked_l2"]["open_box"]["n_trials"] == 2
