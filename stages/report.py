@@ -127,19 +127,14 @@ def main(argv: list[str] | None = None) -> None:
 
 def calibration_stale(records: Path, eval_dir: Path, variants, tasks) -> list[str]:
     """The ``variant/task`` cells of an appendix pipeline's evaluate-style records (``records/<v>/<t>.json``)
-    whose plans were decoded with another action calibration than the evaluate stage's record of the same
-    cell (``action_calibration_sha1``; an unrecorded stamp against a recorded one counts as another).
-    Cells without a record on either side are left out."""
-    out = []
-    for v in variants:
-        for t in tasks:
-            a, b = records / v / f"{t}.json", eval_dir / v / f"{t}.json"
-            if a.exists() and b.exists():
-                sa = json.loads(a.read_text()).get("action_calibration_sha1")
-                sb = json.loads(b.read_text()).get("action_calibration_sha1")
-                if sa != sb:
-                    out.append(f"{v}/{t}")
-    return out
+    decoded with another (or an unrecorded) action calibration than the evaluate stage's record of the same
+    cell (:func:`ise.eval.ablations.calibration_mismatch`); cells without a record on either side are left out."""
+    def stamps(root: Path) -> dict:
+        return {f"{v}/{t}": json.loads((root / v / f"{t}.json").read_text()).get("action_calibration_sha1")
+                for v in variants for t in tasks if (root / v / f"{t}.json").exists()}
+
+    mine, ref = stamps(records), stamps(eval_dir)
+    return list(ablations.calibration_mismatch({c: s for c, s in mine.items() if c in ref}, ref))
 
 
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,

@@ -63,6 +63,20 @@ def load_points(root: Path, axes: Mapping[str, object]) -> dict[str, list[dict]]
     return out
 
 
+def calibration_mismatch(mine: Mapping[str, str | None], reference: Mapping[str, str | None]) -> dict[str, str]:
+    """The cells (keys of ``mine``, in its order) whose records' plans were decoded with another action
+    calibration than ``reference``'s record of the cell (``action_calibration_sha1`` stamps): "another",
+    or "unrecorded" where ``mine`` has no stamp and the reference has one (a record from before stamps; the
+    calibration has changed since, slide brick's refit of 2026-12-21). Equal stamps match, both None
+    included (a policy's record decodes no plans)."""
+    out = {}
+    for cell, stamp in mine.items():
+        ref = reference.get(cell)
+        if stamp != ref:
+            out[cell] = "unrecorded" if stamp is None and ref is not None else "another"
+    return out
+
+
 def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str], label: str,
                     tasks: Sequence[str]) -> list[dict]:
     """The data-scale sweep's points, in the sweep stages' summary form: per variant, ``"<variant> 100%"``
@@ -88,23 +102,19 @@ def load_data_scale(full_eval: Path, subset_root: Path, variants: Sequence[str],
                      "status": "ok" if len(results) == len(tasks) else "not run"}
             if point_label != FULL:
                 point["against"] = f"{v} {FULL}"
-                full_stamps = stamps.get(FULL, {})
-                # a subset record without a stamp predates them (2026-12-20); the calibration has changed since
-                # (slide brick's refit, 2026-12-21), so it cannot be paired with stamped records either
-                unknown = sorted(t for t in results if stamps[label][t] is None and full_stamps.get(t) is not None)
-                stale = sorted(t for t in results if stamps[label][t] != full_stamps.get(t))
+                mismatch = calibration_mismatch(stamps.get(label, {}), stamps.get(FULL, {}))
+                other = [t for t, why in mismatch.items() if why == "another"]
+                unknown = [t for t, why in mismatch.items() if why == "unrecorded"]
                 if point["status"] != "ok":
                     point["detail"] = f"no results under {root}: run `make data-scale`"
-                elif stale:  # plans decoded by another (or an unrecorded) calibration than the evaluate stage's
-                    other = [t for t in stale if t not in unknown]
+                elif mismatch:  # plans decoded by another (or an unrecorded) calibration than the evaluate stage's
                     why = [f"its plans on {', '.join(other)} were decoded with another action calibration than "
                            f"the evaluate stage's (ise/action/calibration.json changed since)"] if other else []
                     why += [f"the action calibration its plans on {', '.join(unknown)} were decoded with is not "
                             f"recorded (results from before records carried it)"] if unknown else []
                     point.update(status="stale", results={}, detail="; ".join(why) + ": rerun `make data-scale`")
-                else:
-                    if info is not None:
-                        point["episode_share"] = info["episode_share_all"]
+                elif info is not None:
+                    point["episode_share"] = info["episode_share_all"]
             points.append(point)
     return points
 

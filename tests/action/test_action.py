@@ -278,7 +278,7 @@ def test_calibration_fits_lines_per_regime_and_measures_signs():
 @pytest.mark.sim
 @pytest.mark.parametrize("task,theta", [("open_box", "lift"), ("open_box", "slide"), ("pick_bar", 0.1),
                                         ("slide_brick", 0.3)])
-def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
+def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta, load_script):
     os.environ.setdefault("MUJOCO_GL", "egl")
     from ise.encoders import subsample_indices
     from ise.envs import make_env, oracle_guess, rollout
@@ -309,11 +309,8 @@ def test_rendered_ground_truth_episode_decodes_to_its_guess(task, theta):
         # held-out native MAE 2.5 mm, degraded 2.8 mm), so its bound is the tolerance itself, at both
         bound = {"pick_bar": 0.02, "slide_brick": 0.005}[task]
         assert abs(decoded.guess - guess) < bound
-        if task == "slide_brick":
-            import cv2
-
-            blurred = np.stack([cv2.resize(cv2.resize(f, (32, 32), interpolation=cv2.INTER_AREA), f.shape[1::-1],
-                                           interpolation=cv2.INTER_CUBIC) for f in plan])
+        if task == "slide_brick":  # degraded as benchmarks/action.py fits it
+            blurred = load_script("benchmarks/action.py").degrade(plan, 32)
             again = decode_plan(task, blurred, obs["depth"], obs["mask"], obs["cmat"], wrist_mask=wrist,
                                 goal=goal)
             assert abs(again.guess - guess) < bound
