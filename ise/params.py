@@ -215,7 +215,7 @@ class TrainParams(SectionModel):
 
     preset: Literal["default", "paper"] = "default"
     """`default`: a 1.7M-parameter 3-level U-Net with factorised (2+1)-D convolutions, base 24, batch 8,
-    2000 steps (the train stage ≈ 31 min, fp32, on a 2-core AVX2 CPU); `paper`: 3×3×3 convolutions, base 128, mult (1, 2, 3, 4),
+    1600 steps (the train stage ≈ 25 min, fp32, on a 2-core AVX2 CPU); `paper`: 3×3×3 convolutions, base 128, mult (1, 2, 3, 4),
     2 res blocks, attention at ×2/×4/×8, batch 128, 12k steps."""
     encoder: str = "pixels"
     """Whose canonical embeddings condition the model (`data/embeddings/<encoder>/`)."""
@@ -265,7 +265,7 @@ class TrainParams(SectionModel):
     batch_size: int | None = Field(None, ge=1)
     """Clips per step (preset: 8 / 128)."""
     max_steps: int | None = Field(None, ge=1)
-    """Optimiser steps (preset: 2000 / 12000)."""
+    """Optimiser steps (preset: 1600 / 12000)."""
     lr: float | None = Field(None, ge=0.0)
     """Adam learning rate (preset: 2e-4 / 1e-4, the paper's)."""
     state: Literal["pca", "raw"] = "pca"
@@ -293,7 +293,7 @@ class TrainParams(SectionModel):
     """Probability of replacing the mode token by the null mode in training."""
     num_timesteps: int = Field(100, ge=2)
     """Diffusion training timesteps (paper: 100)."""
-    sampling_steps: int = Field(6, ge=1)
+    sampling_steps: int = Field(4, ge=1)
     """Sampler steps of the plans the train stage samples itself (plan quality, GIFs) and the model's
     default for `evaluate.sampling_steps: null` (paper: 25 DDIM steps)."""
     sampling_solver: Literal["ddim", "dpmpp"] = "dpmpp"
@@ -557,7 +557,7 @@ class EvaluateParams(SectionModel):
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
         default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30, "pearl_ac": 30, "hipmdp_ac": 30,
-                                 "pearl_ise": 30, "hipmdp_ise": 30})
+                                 "pearl_ise": 10, "hipmdp_ise": 10})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)
@@ -619,7 +619,7 @@ class EvaluateParams(SectionModel):
     """The evaluation scenes' task object (`ise.constants.APPEARANCES`): `default` (its metaworld materials, as
     every collected object) or `randomized` (one colour per scene, no material or texture: an appearance no
     training object has). Visual only (issue 23's unseen appearances: sweep this key)."""
-    sampling_steps: int | None = Field(6, ge=1)
+    sampling_steps: int | None = Field(4, ge=1)
     """Sampler steps per plan; null: the model's `train.sampling_steps` (25, the paper's DDIM count).
     The `conditioning` stage plans with the same sampler."""
     solver: Literal[SOLVERS] = "dpmpp"
@@ -734,8 +734,8 @@ class SweepsParams(SectionModel):
         "n_candidates": SweepAxis(key="evaluate.n_candidates", values=[1, 2, 3, 4, 5]),
         "attract": SweepAxis(key="variant", values=["ours", "attract"])})
     """Sweep name → its axis. dvc.yaml has one matrix stage per name (tests/test_dvc.py checks both ways)."""
-    n_trials: int = Field(30, ge=1)
-    """T per (point, task); trial i has the seed and θ of Table 1's trial i."""
+    n_trials: int = Field(15, ge=1)
+    """T per (point, task); trial i has the seed and θ of Table 1's trial i (30 for the full-power sweep)."""
     tasks: list[Task] | None = None
     """Tasks of every point (null: `evaluate.tasks`)."""
     gif_trials: int = Field(0, ge=0)

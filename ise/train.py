@@ -149,7 +149,7 @@ def video_module(p: TrainParams, state_dim: int, emb_dir: Path,
 
 
 def run_name(p: TrainParams) -> str:
-    """The train run's MLflow name: what was trained, e.g. `train default: unet3d 2+1d base 24, batch 8, 2000 steps`."""
+    """The train run's MLflow name: what was trained, e.g. `train default: unet3d 2+1d base 24, batch 8, 1600 steps`."""
     return (f"train {p.preset}: {p.network} {p.conv} base {p.base_channels}, batch {p.batch_size}, "
             f"{p.max_steps} steps")
 
