@@ -1,5 +1,6 @@
 """Benchmark the video model on this CPU profile: parameters, train-step seconds, sampling of n = 2 plans
-(the evaluation's DPM-Solver++ 6 steps and the paper's 25-step DDIM), super-resolution of 2 plans.
+(the evaluation's DPM-Solver++ 4 steps, the previous default's 6, the paper's 25-step DDIM),
+super-resolution of 2 plans.
 
 Usage: python benchmarks/model.py [--out reports/bench/model.json] [--presets default paper] [--repeats 3]
 
@@ -98,7 +99,8 @@ def bench_preset(p: dict, repeats: int, precisions: list[str], step: bool = True
         if step:
             res[f"train_step_s_{name}"] = round(_median(train_step(bf16), repeats), 4)
             res[f"train_fit_min_{name}"] = round(res[f"train_step_s_{name}"] * p["max_steps"] / 60, 1)
-        res[f"plan2_dpmpp6_guided_s_{name}"] = round(_median(sample(bf16, 6, "dpmpp", "trailing"), repeats), 4)
+        for steps in (4, 6):  # the default's evaluation sampler (evaluate.sampling_steps: 4) and the previous one
+            res[f"plan2_dpmpp{steps}_guided_s_{name}"] = round(_median(sample(bf16, steps, "dpmpp", "trailing"), repeats), 4)
         res[f"plan2_ddim25_guided_s_{name}"] = round(_median(sample(bf16, 25, "ddim", "leading"), max(1, repeats // 2)), 4)
     return res
 
