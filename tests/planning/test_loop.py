@@ -363,7 +363,9 @@ def test_the_masked_and_feature_kernels_reject_within_the_trials_scene():
         # masked_features: the feature distance of the object's region only
         mf = make_kernel("masked_features", retriever=ctx.retriever, mask_dilate=1).for_scene(scene)
         assert np.allclose(mf(a, b), mf(a, outside), atol=1e-6)  # what differs outside the region is grey on both
-        assert np.isclose(mf(a, inside)[0, 0], 0.0, atol=1e-5) and mf(a, b)[0, 0] > 0.01
+        # equal features up to float32 rounding: the L2 of unit vectors, sqrt(2 - 2 a·b), has a rounding floor
+        # of ~sqrt(eps) ≈ 3e-4 when the two come from different encoder batches (seen on an AVX-512 CPU)
+        assert mf(a, inside)[0, 0] < 2e-3 and mf(a, b)[0, 0] > 0.01
         assert not np.allclose(feat(a, b), feat(a, outside))
         with pytest.raises(ValueError, match="Retriever"):
             make_kernel("masked_features")
