@@ -47,7 +47,7 @@ encode:
   mlflow_experiment: encode
 
 train:
-  preset: default       # default ((2+1)-D convs, base 24, batch 8, 1600 steps: <= 25 min on 2 AVX2 cores) | paper (design §4: base 128, batch 128, 12k steps)
+  preset: default       # default ((2+1)-D convs, base 24, batch 8, 1600 steps: ≈ 25 min on 2 AVX2 cores) | paper (design §4: base 128, batch 128, 12k steps)
   encoder: pixels       # whose canonical embeddings condition the model
   resolution: 32        # diffusion resolution (upsampled to 128 by the super-resolution model)
   base_channels: null   # null: the preset's value
@@ -149,7 +149,7 @@ evaluate:
   variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql, pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise]  # design §2 (also: attract); *_ac / *_ise: issue 25's latent-context baselines, as policies / in place of retrieval
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
-  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30, pearl_ac: 30, hipmdp_ac: 30, pearl_ise: 10, hipmdp_ise: 10}  # per-variant T (the most that fits the 90-min pipeline); trial i has the same seed and θ for every variant
+  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30, pearl_ac: 30, hipmdp_ac: 30, pearl_ise: 10, hipmdp_ise: 10}  # per-variant T (Table 1's rows and the -AC rows 30; the -ISE rows 10 for the pipeline's budget); trial i has the same seed and θ for every variant
   max_attempts: 14      # M
   seed_start: 200000    # trial seeds (disjoint from collection and calibration)
   n_candidates: 2       # n for the variants that reject / attract
@@ -180,7 +180,7 @@ evaluate:
   mlflow_experiment: evaluate
 
 sweeps:                 # ablations (design §2): each value of an axis is a DVC stage sweep_<axis>@<value>
-  n_trials: 15          # T per (point, task); trial i has Table 1's seed and θ (30: the full-power sweep, ≈ +11 min)
+  n_trials: 15          # T per (point, task); trial i has Table 1's seed and θ (30: the full-power sweep, an estimated +14 min: T = 15 took 14.2)
   tasks: null           # null: evaluate.tasks
   gif_trials: 0
   mlflow_experiment: sweeps

@@ -37,6 +37,7 @@ from ise.models.precision import native_bf16  # noqa: E402
 from ise.models.presets import PRESETS  # noqa: E402
 from ise.models.unet import UNetConfig, VideoUNet  # noqa: E402
 from ise.models.upsampler import Upsampler  # noqa: E402
+from ise.params import EvaluateParams  # noqa: E402
 
 STATE_DIM = 32  # the default conditioning: the PCA-32 embedding (train.state: pca)
 OLD_DEFAULT = {**PRESETS["default"], "conv": "3d", "base_channels": 32, "batch_size": 16, "max_steps": 1500}
@@ -99,7 +100,7 @@ def bench_preset(p: dict, repeats: int, precisions: list[str], step: bool = True
         if step:
             res[f"train_step_s_{name}"] = round(_median(train_step(bf16), repeats), 4)
             res[f"train_fit_min_{name}"] = round(res[f"train_step_s_{name}"] * p["max_steps"] / 60, 1)
-        for steps in (4, 6):  # the default's evaluation sampler (evaluate.sampling_steps: 4) and the previous one
+        for steps in sorted({EvaluateParams().sampling_steps, 6}):  # the evaluation's default sampler and the previous 6
             res[f"plan2_dpmpp{steps}_guided_s_{name}"] = round(_median(sample(bf16, steps, "dpmpp", "trailing"), repeats), 4)
         res[f"plan2_ddim25_guided_s_{name}"] = round(_median(sample(bf16, 25, "ddim", "leading"), max(1, repeats // 2)), 4)
     return res
