@@ -26,7 +26,7 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans noisy-backgrounds door test bench ui clean
+.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans noisy-backgrounds door latent test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
@@ -34,6 +34,7 @@ help:
 	@echo "make triple-faucet  three faucets in sequence, retrieval over dataset sizes (experiments/triple_faucet/dvc.yaml), then the report"
 	@echo "make appearance-replans  ours vs avdc replanning on an unseen object appearance (experiments/appearance/dvc.yaml), then the report"
 	@echo "make noisy-backgrounds  replanning on noisy backgrounds by rejection distance (experiments/noisy/dvc.yaml), then the report"
+	@echo "make latent         the latent-context baselines HiP-MDP / PEARL, -AC and -ISE (experiments/latent/dvc.yaml), then the report"
 	@echo "make door           the push-or-pull door: videos, Action Module, joint model, replanning (experiments/door/dvc.yaml)"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
@@ -102,6 +103,12 @@ noisy-backgrounds: venv check-egl
 # pipeline's data), then the report (its appendix key `door`).
 door: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/door/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
+
+# The latent-context baselines (params latent, issue 25): their own pipeline, downstream of the default one
+# (paired with the evaluate stage's ours), then the report (its appendix key `latent_context`).
+latent: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/latent/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.

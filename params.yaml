@@ -128,7 +128,8 @@ conditioning:
   mlflow_experiment: conditioning
 
 baselines:
-  algos: [bc, cql, pearl_ac, hipmdp_ac]  # d3rlpy BC / CQL (DiscreteBC / DiscreteCQL on open box, turn faucet); the latent-context actor-critics (ise/baselines/latent.py)
+  algos: [bc, cql]      # d3rlpy BC / CQL (DiscreteBC / DiscreteCQL on open box, turn faucet); pearl_ac / hipmdp_ac: the latent-context actor-critics (ise/baselines/latent.py), trained by `make latent`
+  workers: 2            # (algo, task) pairs trained side by side, one torch thread each
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   encoder: pixels       # whose features the observation holds (data/embeddings/<encoder>/)
   frame_dim: 32         # PCA components of the first frame's feature (0: first frame left out)
@@ -146,10 +147,10 @@ baselines:
   mlflow_experiment: baselines
 
 evaluate:
-  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql, pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise]  # design §2 (also: attract); *_ac / *_ise: issue 25's latent-context baselines, as policies / in place of retrieval
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql]  # design §2 (also: attract; the latent-context pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise: section latent)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
-  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30, pearl_ac: 30, hipmdp_ac: 30, pearl_ise: 10, hipmdp_ise: 10}  # per-variant T (Table 1's rows and the -AC rows 30; the -ISE rows 10 for the pipeline's budget); trial i has the same seed and θ for every variant
+  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30}  # per-variant T (Table 1's rows 30); trial i has the same seed and θ for every variant
   max_attempts: 14      # M
   seed_start: 200000    # trial seeds (disjoint from collection and calibration)
   n_candidates: 2       # n for the variants that reject / attract
@@ -207,6 +208,12 @@ report:
     - [ours_no_retrieval, ours]
     - [ours_no_rejection, ours]
     - [ours_refine, ours]
+
+latent:                 # the latent-context baselines (issue 25): their own pipeline (experiments/latent/dvc.yaml), run by `make latent`
+  variants: [pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise]  # -AC: policies (trained by latent_baselines with the baselines section's settings into data/latent/baselines); -ISE: ours with their latent in place of retrieval
+  n_trials: 30          # T per (variant, task): Table 1's trials 0 .. T-1, paired with the evaluate stage's ours
+  gif_trials: 1
+  mlflow_experiment: latent
 
 appearance:             # retrieval under an unseen object appearance (issue 23): Random / ISE-Seen / ISE-Unseen
   n_trials: 200         # fresh scenes per task, each a seen and an unseen query (same seed, θ, guess)

@@ -459,10 +459,12 @@ class BaselinesParams(SectionModel):
     interaction's PCA feature (zeros at the first attempt) and a has-failed flag; the action is the guess;
     the reward is the attempt's success."""
 
-    algos: list[BaselineAlgo] = Field(default_factory=lambda: list(BASELINE_ALGOS), min_length=1)
+    algos: list[BaselineAlgo] = Field(default_factory=lambda: ["bc", "cql"], min_length=1)
     """Algorithms to train: bc (d3rlpy BC / DiscreteBC), cql (CQL / DiscreteCQL), pearl_ac (PEARL's
     context encoder with a one-step actor-critic), hipmdp_ac (HiP-MDP's outcome model and inferred latent,
-    d3rlpy TD3+BC / DiscreteSAC on it): `ise/baselines/latent.py`."""
+    d3rlpy TD3+BC / DiscreteSAC on it): `ise/baselines/latent.py`. The default trains Table 1's two; the
+    latent-context pipeline (`make latent`, section `latent`) trains pearl_ac / hipmdp_ac with this
+    section's other settings."""
     tasks: list[Task] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks to train a policy for (the evaluate variants bc / cql need one for every evaluate task)."""
     encoder: Literal["pixels", "dinov2", "clip", "r3m"] = "pixels"
@@ -475,6 +477,9 @@ class BaselinesParams(SectionModel):
     """What BC imitates: the successful attempts (the demonstrations; default) or every attempt (the
     collection's wrong guesses are drawn at random, so imitating them learns their average). CQL always
     learns from every attempt with its reward."""
+    workers: int = Field(2, ge=1)
+    """Processes training (algorithm, task) pairs side by side, one torch thread each (these small MLPs
+    run as fast on one thread as on two: benchmarks in the README); 1 trains them in this process."""
     n_steps: int = Field(1000, ge=1)
     """Gradient steps per (algorithm, task) (continuous CQL costs ~15x a BC step: it dominates the stage)."""
     n_steps_per_epoch: int = Field(250, ge=1)
@@ -542,13 +547,14 @@ class EvaluateParams(SectionModel):
     an MLflow parent run per (variant, task) with a child run per trial."""
 
     variants: list[Variant] = Field(
-        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql",
-                                 "pearl_ac", "hipmdp_ac", "pearl_ise", "hipmdp_ise"],
+        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql"],
         min_length=1)
     """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
     the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage);
     and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in place
-    of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the baselines stage's pearl_ac / hipmdp_ac)."""
+    of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the baselines stage's pearl_ac / hipmdp_ac).
+    The default is Table 1's rows and the two ablation rows; the latent-context four run in their own
+    pipeline (`make latent`, section `latent`)."""
     tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated (the suite's; the door pipeline's `door_eval` evaluates `open_door` on its joint model)."""
     n_trials: int = Field(8, ge=1)
@@ -556,8 +562,7 @@ class EvaluateParams(SectionModel):
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
-        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30, "pearl_ac": 30, "hipmdp_ac": 30,
-                                 "pearl_ise": 10, "hipmdp_ise": 10})
+        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)
@@ -768,6 +773,36 @@ class DataScaleParams(SectionModel):
     """T per (variant, task); trial i has the seed and θ of Table 1's trial i."""
     mlflow_experiment: str = Field("data_scale", min_length=1)
     """MLflow experiment of its evaluation runs (tagged `sweep` = data_scale, `point` = `label`)."""
+
+
+LATENT_VARIANTS = ("pearl_ac", "hipmdp_ac", "pearl_ise", "hipmdp_ise")
+"""The latent-context baselines (issue 25): the -AC policies and the -ISE variants that plan with their latent."""
+
+
+@section("latent")
+class LatentParams(SectionModel):
+    """The latent-context baselines (issue 25; the paper's appendix table): HiP-MDP-AC and PEARL-AC as
+    policies, HiP-MDP-ISE and PEARL-ISE as ours with their latent in place of retrieval, on Table 1's
+    trials, beside the evaluate stage's ours (paired by seed). A pipeline of its own
+    (`experiments/latent/dvc.yaml`, `make latent`), not part of the default `dvc repro`: its
+    `latent_baselines` stage trains the -AC policies the variants need (the `baselines` section's settings)
+    into `data/latent/baselines`, its `latent` stage evaluates them with the default model and every
+    other `evaluate` setting; the report adds them to `reports/tables/appendix.*` where they exist."""
+
+    variants: list[Literal[LATENT_VARIANTS]] = Field(default_factory=lambda: list(LATENT_VARIANTS), min_length=1)
+    """Variants evaluated (each -ISE needs its -AC policy, trained whether or not the -AC row is run)."""
+    n_trials: int = Field(30, ge=2)
+    """T per (variant, task): Table 1's trials 0 … T − 1 (ours' T must be at least this for the pairing)."""
+    gif_trials: int = Field(1, ge=0)
+    """Trials per (variant, task) with GIFs in MLflow."""
+    mlflow_experiment: str = Field("latent", min_length=1)
+    """MLflow experiment of its evaluation runs (tagged `sweep` = latent)."""
+
+    @property
+    def algos(self) -> list[str]:
+        """The -AC policies the variants need, in `LATENT_VARIANTS`' order."""
+        need = {ISE_LATENTS.get(v, v) for v in self.variants}
+        return [a for a in LATENT_VARIANTS if a in need]
 
 
 @section("appearance")

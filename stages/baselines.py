@@ -8,18 +8,18 @@ objects (observation: the first frame's feature and the latest failed interactio
 action: the guess; reward: success), saved to `<out>/<algo>/<task>/` (model.d3, obs.npz, meta.json)
 and logged as an MLflow run. Writes the metrics (per algo and task: transitions, seconds, the guess's
 error or accuracy on held-out objects beside a constant guess) and the stage's seconds. A finished
-(algo, task) with unchanged inputs is kept, so an interrupted run resumes.
+(algo, task) with unchanged inputs is kept, so an interrupted run resumes. Pairs train
+`baselines.workers` at a time, in processes of one torch thread each.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import time
 from pathlib import Path
 
-from ise.baselines.train import train_all
+from ise.baselines.train import train_all, write_metrics
 from ise.params import load_section
 from ise.tracking import stop_on_sigterm
 
@@ -35,18 +35,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--metrics", default="reports/baselines/metrics.json")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    stop_on_sigterm()  # a kill ends this stage's MLflow runs KILLED, not RUNNING
+    stop_on_sigterm()  # a kill stops the stage cleanly (each pair's MLflow run is written when it is trained)
     p = load_section(args.params, "baselines")
     n_frames = load_section(args.params, "encode").n_frames  # F of the video features in the embeddings
     log.info("params: %s (encode.n_frames %d)", p.model_dump(), n_frames)
     t0 = time.perf_counter()
     metas = train_all(p, Path(args.raw), Path(args.embeddings), Path(args.out), n_frames)
-    keys = ("n_transitions", "n_attempts_train", "train_success_rate", "train_seconds", "guess_check", "d3rlpy_class")
-    metrics = {"results": {a: {t: {k: m[k] for k in keys} for t, m in ts.items()} for a, ts in metas.items()},
-               "stage_seconds": round(time.perf_counter() - t0, 1)}
-    Path(args.metrics).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.metrics).write_text(json.dumps(metrics, indent=1, sort_keys=True) + "\n")
-    log.info("wrote %s (%.1f s)", args.metrics, metrics["stage_seconds"])
+    write_metrics(metas, args.metrics, time.perf_counter() - t0)
 
 
 if __name__ == "__main__":

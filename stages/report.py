@@ -25,6 +25,7 @@ triple-faucet`: experiments/triple_faucet/dvc.yaml, read where it exists as the 
 appearance-replans`: experiments/appearance/dvc.yaml; `--noisy-backgrounds`, replanning on noisy
 backgrounds by rejection distance, written by `make noisy-backgrounds`: experiments/noisy/dvc.yaml; `--door`,
 the push-or-pull door's replanning after an initial failure, written by `make door`: experiments/door/dvc.yaml;
+`--latent`, the latent-context baselines' records, written by `make latent`: experiments/latent/dvc.yaml;
 all read likewise) give `<out>/appendix.md` and `<out>/appendix.json` (keys `latent_context`, `appearance`,
 `triple_faucet`, `appearance_replans`, `noisy_backgrounds` with `noisy_backgrounds_claims`, `door` with
 `door_claims`).
@@ -38,7 +39,7 @@ import logging
 from pathlib import Path
 
 from ise.eval import ablations, figures, report, tables
-from ise.constants import TASKS
+from ise.constants import ISE_LATENTS, TASKS
 from ise.params import load_section
 from ise.tracking import ensure_experiment, tracking_uri
 
@@ -65,6 +66,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the noisy-background replans' summary (`make noisy-backgrounds`; absent: 'not run')")
     parser.add_argument("--door", default="reports/door/summary.json",
                         help="the door's replanning summary (`make door`; absent: 'not run')")
+    parser.add_argument("--latent", default="reports/latent/eval",
+                        help="the latent-context pipeline's records (`make latent`; absent: from --eval, else 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -117,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
     write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks,
-                   Path(args.appearance_replans), Path(args.noisy_backgrounds), Path(args.door))
+                   Path(args.appearance_replans), Path(args.noisy_backgrounds), Path(args.door), Path(args.latent))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -137,15 +140,38 @@ def calibration_stale(records: Path, eval_dir: Path, variants, tasks) -> list[st
     return list(ablations.calibration_mismatch({c: s for c, s in mine.items() if c in ref}, ref))
 
 
+def latent_stale(latent: dict[str, dict[str, dict]], ours: dict[str, dict]) -> list[str]:
+    """The ``variant/task`` cells of the latent pipeline's records that plan (the -ISE rows) decoded with
+    another (or an unrecorded) action calibration than ours' record of the task in the evaluate stage."""
+    mine = {f"{v}/{t}": r.get("action_calibration_sha1") for v, ts in latent.items() if v in ISE_LATENTS
+            for t, r in ts.items() if t in ours}
+    ref = {f"{v}/{t}": ours[t].get("action_calibration_sha1") for v, ts in latent.items() for t in ts if t in ours}
+    return list(ablations.calibration_mismatch(mine, ref))
+
+
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
                    tasks=TASKS, appearance_replans_summary: Path | None = None,
-                   noisy_backgrounds_summary: Path | None = None, door_summary: Path | None = None) -> None:
-    """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist."""
+                   noisy_backgrounds_summary: Path | None = None, door_summary: Path | None = None,
+                   latent_dir: Path | None = None) -> None:
+    """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist (the
+    latent-context rows from ``latent_dir``, `make latent`'s records, where present, else ``eval_dir``'s)."""
     md, data = ["# Appendix experiments", ""], {}
     if eval_dir is not None:  # the latent-context baselines beside ours: evaluate variants on Table 1's trials
-        results, _ = report.load_results(eval_dir, report.LATENT_ROWS, tasks)
-        data["latent_context"] = report.latent_context_summary(results, tasks)
+        results, _ = report.load_results(eval_dir, report.LATENT_ROWS, tasks)  # ours (and any the evaluate stage ran)
+        stale = []
+        if latent_dir is not None and latent_dir.exists():  # read, not a declared dep: `make latent`'s records win
+            theirs, _ = report.load_results(latent_dir, report.LATENT_ROWS[:-1], tasks)
+            results.update({v: r for v, r in theirs.items() if r})
+            stale = latent_stale(theirs, results["ours"])
+        data["latent_context"] = {**report.latent_context_summary(results, tasks), "stale": stale}
         md.append(tables.latent_context_markdown(data["latent_context"], tasks))
+        if data["latent_context"]["not_run"]:
+            md.append(f"Not run: {', '.join(data['latent_context']['not_run'])} (`make latent`: "
+                      "experiments/latent/dvc.yaml, after the default pipeline).\n")
+        if stale:
+            log.warning("latent-context rows %s decoded with another action calibration than ours", ", ".join(stale))
+            md.append(f"**Stale**: {', '.join(stale)} were decoded with another action calibration than the evaluate "
+                      "stage's ours (ise/action/calibration.json changed since): rerun `make latent`.\n")
     if appearance_summary.exists():
         summary = json.loads(appearance_summary.read_text())
         md.append(tables.appearance_markdown(summary))

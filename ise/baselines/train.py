@@ -27,6 +27,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import multiprocessing as mp
 import time
 from pathlib import Path
 
@@ -61,7 +62,7 @@ from ise.data.embeddings import load_embeddings
 from ise.data.index import read_index
 from ise.deps import code_sha1
 from ise.envs.spec import get_spec
-from ise.tracking import end_killed, ensure_experiment, flatten, tracking_uri
+from ise.tracking import ensure_experiment, flatten, tracking_uri
 
 log = logging.getLogger(__name__)
 
@@ -100,21 +101,22 @@ def make_algo(algo: str, task: str, p):
     return config.create(device=p.device)
 
 
-class _MlflowAdapter:
-    """d3rlpy ``LoggerAdapter`` writing its per-epoch metrics into one MLflow run (d3rlpy has none)."""
+class _RecordingAdapter:
+    """d3rlpy ``LoggerAdapter`` keeping its config and per-epoch metrics in ``record`` (d3rlpy has no MLflow
+    adapter): the stage logs them to the (algo, task)'s MLflow run when the pair is trained, so worker
+    processes never write the store (:func:`train_all`)."""
 
-    def __init__(self, client, run_id: str):
-        self.client, self.run_id = client, run_id
+    def __init__(self, record: dict):
+        self.record = record
 
     def write_params(self, params: dict) -> None:
-        self.client.log_text(self.run_id, json.dumps(params, indent=1, sort_keys=True, default=str),
-                             "d3rlpy_config.json")
+        self.record["config"] = json.dumps(params, indent=1, sort_keys=True, default=str)
 
     def before_write_metric(self, epoch: int, step: int) -> None:
         pass
 
     def write_metric(self, epoch: int, step: int, name: str, value: float) -> None:
-        self.client.log_metric(self.run_id, f"train/{name}", float(value), step=step)
+        self.record["curve"].append((f"train/{name}", float(value), int(step)))
 
     def after_write_metric(self, epoch: int, step: int) -> None:
         pass
@@ -129,12 +131,18 @@ class _MlflowAdapter:
         pass
 
 
-class _MlflowAdapterFactory:
-    def __init__(self, client, run_id: str):
-        self.client, self.run_id = client, run_id
+class _RecordingAdapterFactory:
+    def __init__(self, record: dict):
+        self.record = record
 
-    def create(self, algo, experiment_name: str, n_steps_per_epoch: int) -> _MlflowAdapter:
-        return _MlflowAdapter(self.client, self.run_id)
+    def create(self, algo, experiment_name: str, n_steps_per_epoch: int) -> _RecordingAdapter:
+        return _RecordingAdapter(self.record)
+
+
+def _new_record() -> dict:
+    """What a training leaves for its MLflow run: d3rlpy's config, the curve (name, value, step), the final
+    metrics and the files to attach."""
+    return {"config": None, "curve": [], "metrics": {}, "artifacts": []}
 
 
 def _sha1(path: Path) -> str:
@@ -143,7 +151,7 @@ def _sha1(path: Path) -> str:
 
 def fingerprint(algo: str, task: str, p, n_frames: int, emb_sha1: str, rows) -> str:
     """Hash of everything a trained policy depends on (params, data, d3rlpy version)."""
-    skip = {"algos", "tasks", "device", "mlflow_experiment"}
+    skip = {"algos", "tasks", "device", "workers", "mlflow_experiment"}
     if algo not in LATENT_ALGOS:  # the latent baselines' own settings do not retrain bc / cql
         skip |= set(LATENT_KEYS)
     settings = {k: v for k, v in p.model_dump().items() if k not in skip}
@@ -176,9 +184,9 @@ def guess_check(algo_obj, task: str, transitions: dict, train_actions: np.ndarra
             "guess_accuracy_constant": float(np.mean(majority == target))}
 
 
-def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames: int, out: Path,
-              client=None, experiment_id: str | None = None) -> dict:
-    """Train ``algo`` on ``task`` into ``out`` (or keep a finished run with the same fingerprint); its meta."""
+def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames: int, out: Path) -> tuple[dict, dict | None]:
+    """Train ``algo`` on ``task`` into ``out`` (or keep a finished run with the same fingerprint): its meta,
+    and the record for its MLflow run (:func:`_new_record`; None when kept)."""
     fp = fingerprint(algo, task, p, n_frames, emb_sha1, rows)
     if algo in LATENT_ALGOS:  # their networks are this project's code: a change to it retrains them
         fp = hashlib.sha1((fp + code_sha1(["ise/baselines/latent.py"])).encode()).hexdigest()
@@ -188,9 +196,9 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
         meta = json.loads(meta_path.read_text())
         if meta.get("fingerprint") == fp:
             log.info("%s/%s: already trained with these inputs (%s), kept", algo, task, out)
-            return meta
+            return meta, None
     if algo in LATENT_ALGOS:
-        return train_latent_one(algo, task, rows, emb, emb_sha1, p, n_frames, out, fp, client, experiment_id)
+        return train_latent_one(algo, task, rows, emb, emb_sha1, p, n_frames, out, fp)
     d3rlpy = require_d3rlpy()
     t0 = time.perf_counter()
     spec = fit_observation_spec(task, p.encoder, rows, emb, n_frames, p.frame_dim)
@@ -210,11 +218,9 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
     model = make_algo(algo, task, p)
     per_epoch = min(p.n_steps_per_epoch, p.n_steps)
     n_steps = (p.n_steps // per_epoch) * per_epoch  # d3rlpy runs whole epochs
-    run_id = _open_run(client, experiment_id, algo, task, p)
-    logger = _MlflowAdapterFactory(client, run_id) if run_id else d3rlpy.logging.NoopAdapterFactory()
-    with _ends_on_error(client, run_id):
-        history = model.fit(dataset, n_steps=n_steps, n_steps_per_epoch=per_epoch, experiment_name=f"{algo}_{task}",
-                            with_timestamp=False, logger_adapter=logger, show_progress=True)
+    record = _new_record()
+    history = model.fit(dataset, n_steps=n_steps, n_steps_per_epoch=per_epoch, experiment_name=f"{algo}_{task}",
+                        with_timestamp=False, logger_adapter=_RecordingAdapterFactory(record), show_progress=True)
     seconds = time.perf_counter() - t0
     heldout = build_transitions(rows, emb, spec, HELDOUT_SPLITS)
     check = {"train": guess_check(model, task, train, train["actions"]),
@@ -230,44 +236,30 @@ def train_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames:
             "n_steps": n_steps, "final_losses": {k: float(v) for k, v in (history[-1][1] if history else {}).items()},
             "guess_check": check, "train_seconds": round(seconds, 2), "emb_sha1": emb_sha1, "encoder": p.encoder}
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
-    if client is not None:
-        from mlflow.entities import Metric
-
-        flat = {k: v for k, v in flatten({"guess_check": check}).items() if isinstance(v, (int, float))}
-        flat.update(train_seconds=seconds, n_transitions=meta["n_transitions"])
-        client.log_batch(run_id, metrics=[Metric(k, float(v), 0, 0) for k, v in flat.items()])
-        client.log_artifact(run_id, str(meta_path))
-        client.log_artifact(run_id, str(out / MODEL_FILE))
-        client.set_terminated(run_id)
+    record["metrics"] = {k: v for k, v in flatten({"guess_check": check}).items() if isinstance(v, (int, float))}
+    record["metrics"].update(train_seconds=seconds, n_transitions=meta["n_transitions"])
+    record["artifacts"] = [str(meta_path), str(out / MODEL_FILE)]
     log.info("%s/%s: %d transitions, %d steps, %.1f s; held-out %s", algo, task, meta["n_transitions"], n_steps,
              seconds, check["heldout"])
-    return meta
+    return meta, record
 
 
-@contextlib.contextmanager
-def _ends_on_error(client, run_id: str | None):
-    """The (algo, task) MLflow run ends KILLED on Ctrl-C or SIGTERM (ise.tracking.stop_on_sigterm), FAILED on an error."""
-    try:
-        yield
-    except KeyboardInterrupt:
-        if run_id is not None:
-            end_killed([run_id])
-        raise
-    except Exception:
-        if run_id is not None:
-            client.set_terminated(run_id, "FAILED")
-        raise
-
-
-def _open_run(client, experiment_id, algo: str, task: str, p) -> str | None:
-    """The MLflow run of (algo, task) with the baselines params, or None without tracking."""
-    if client is None:
-        return None
-    from mlflow.entities import Param
+def _log_run(client, experiment_id, algo: str, task: str, p, record: dict) -> None:
+    """The finished (algo, task)'s MLflow run: the baselines params, d3rlpy's config, the training curve,
+    the final metrics and files of ``record``."""
+    from mlflow.entities import Metric, Param
 
     run_id = client.create_run(experiment_id, run_name=f"{algo}/{task}", tags={"algo": algo, "task": task}).info.run_id
-    client.log_batch(run_id, params=[Param(k, str(v)) for k, v in flatten({"baselines": p.model_dump()}, sep=".").items()])
-    return run_id
+    params = [Param(k, str(v)) for k, v in flatten({"baselines": p.model_dump()}, sep=".").items()]
+    metrics = [Metric(k, v, 0, step) for k, v, step in record["curve"]]
+    metrics += [Metric(k, float(v), 0, 0) for k, v in record["metrics"].items()]
+    for i in range(0, max(len(params), len(metrics)), 100):  # MLflow's batch limits
+        client.log_batch(run_id, params=params[i:i + 100], metrics=metrics[i:i + 100])
+    if record["config"] is not None:
+        client.log_text(run_id, record["config"], "d3rlpy_config.json")
+    for path in record["artifacts"]:
+        client.log_artifact(run_id, path)
+    client.set_terminated(run_id)
 
 
 def latent_guess_check(policy: LatentPolicy, task: str, rows, emb: dict, splits: tuple[str, ...]) -> dict:
@@ -293,9 +285,9 @@ def latent_guess_check(policy: LatentPolicy, task: str, rows, emb: dict, splits:
     return {"n": len(errs), key: float(np.mean(errs))}
 
 
-def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames: int, out: Path, fp: str,
-                     client=None, experiment_id: str | None = None) -> dict:
-    """PEARL-AC or HiP-MDP-AC (:mod:`ise.baselines.latent`) on ``task`` into ``out``; its meta."""
+def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_frames: int, out: Path,
+                     fp: str) -> tuple[dict, dict]:
+    """PEARL-AC or HiP-MDP-AC (:mod:`ise.baselines.latent`) on ``task`` into ``out``: its meta and MLflow record."""
     t0 = time.perf_counter()
     spec = fit_observation_spec(task, p.encoder, rows, emb, n_frames, p.frame_dim)
     cfg = LatentConfig(latent_dim=p.latent_dim, kl_weight=p.kl_weight, n_contexts=p.n_contexts,
@@ -304,27 +296,25 @@ def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_
     data = build_latent_data(rows, emb, spec, cfg.n_contexts, p.seed)
     dims = {"state": int(data["state"].shape[1]), "item": int(data["context"].shape[2]),
             "history": int(data["obj_history"].shape[1])}
-    run_id = _open_run(client, experiment_id, algo, task, p)
     losses: dict = {}
-    with _ends_on_error(client, run_id):
-        if algo == "pearl_ac":
-            model, losses = train_pearl(task, data, cfg)
-            save_latent(out, algo, task, dataclasses.asdict(cfg), pearl=model, dims=dims)
-        else:
-            d3rlpy = require_d3rlpy()
-            outcome, noise_var, _ = train_outcome_model(task, data, cfg)
-            w = infer_latents(outcome, noise_var, task, data["state"], data["context"], data["mask"], cfg.infer_steps)
-            d3rlpy.seed(p.seed)
-            policy = make_hipmdp_policy(task, p)
-            per_epoch = min(p.n_steps_per_epoch, p.n_steps)
-            logger = _MlflowAdapterFactory(client, run_id) if run_id else d3rlpy.logging.NoopAdapterFactory()
-            history = policy.fit(hipmdp_dataset(task, np.concatenate([data["state"], w], 1), data),
-                                 n_steps=(p.n_steps // per_epoch) * per_epoch, n_steps_per_epoch=per_epoch,
-                                 experiment_name=f"{algo}_{task}", with_timestamp=False, logger_adapter=logger,
-                                 show_progress=True)
-            losses = {k: float(v) for k, v in (history[-1][1] if history else {}).items()}
-            save_latent(out, algo, task, dataclasses.asdict(cfg), outcome=outcome, noise_var=noise_var, policy=policy,
-                        dims=dims)
+    record = _new_record()
+    if algo == "pearl_ac":
+        model, losses = train_pearl(task, data, cfg)
+        save_latent(out, algo, task, dataclasses.asdict(cfg), pearl=model, dims=dims)
+    else:
+        d3rlpy = require_d3rlpy()
+        outcome, noise_var, _ = train_outcome_model(task, data, cfg)
+        w = infer_latents(outcome, noise_var, task, data["state"], data["context"], data["mask"], cfg.infer_steps)
+        d3rlpy.seed(p.seed)
+        policy = make_hipmdp_policy(task, p)
+        per_epoch = min(p.n_steps_per_epoch, p.n_steps)
+        history = policy.fit(hipmdp_dataset(task, np.concatenate([data["state"], w], 1), data),
+                             n_steps=(p.n_steps // per_epoch) * per_epoch, n_steps_per_epoch=per_epoch,
+                             experiment_name=f"{algo}_{task}", with_timestamp=False,
+                             logger_adapter=_RecordingAdapterFactory(record), show_progress=True)
+        losses = {k: float(v) for k, v in (history[-1][1] if history else {}).items()}
+        save_latent(out, algo, task, dataclasses.asdict(cfg), outcome=outcome, noise_var=noise_var, policy=policy,
+                    dims=dims)
     spec.save(out / OBS_FILE)
     seconds = time.perf_counter() - t0
     trained = load_latent(out, spec)
@@ -336,21 +326,46 @@ def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_
             "observation_size": dims["state"], "n_steps": p.n_steps, "final_losses": losses, "guess_check": check,
             "train_seconds": round(seconds, 2), "emb_sha1": emb_sha1, "encoder": p.encoder}
     (out / META_FILE).write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
-    if run_id is not None:
-        from mlflow.entities import Metric
-
-        flat = {k: v for k, v in flatten({"guess_check": check, "final": losses}).items() if isinstance(v, (int, float))}
-        flat.update(train_seconds=seconds, n_transitions=meta["n_transitions"])
-        client.log_batch(run_id, metrics=[Metric(k, float(v), 0, 0) for k, v in flat.items()])
-        client.log_artifact(run_id, str(out / META_FILE))
-        client.set_terminated(run_id)
+    record["metrics"] = {k: v for k, v in flatten({"guess_check": check, "final": losses}).items()
+                         if isinstance(v, (int, float))}
+    record["metrics"].update(train_seconds=seconds, n_transitions=meta["n_transitions"])
+    record["artifacts"] = [str(out / META_FILE)]
     log.info("%s/%s: %d samples, %.1f s; held-out %s", algo, task, meta["n_transitions"], seconds, check["heldout"])
-    return meta
+    return meta, record
+
+
+def _task_data(p, raw_dir: Path, emb_dir: Path, task: str):
+    """(rows, embeddings, their sha1) of ``task``'s attempts; a clear error where they are missing or empty."""
+    path = Path(emb_dir) / p.encoder / f"{task}.npz"
+    if not path.exists():
+        raise FileNotFoundError(f"embeddings {path} are missing: run `dvc repro encode` with encode.encoder: "
+                                f"{p.encoder} and {task} in encode.tasks (or set baselines.encoder / "
+                                "baselines.tasks to what was encoded)")
+    emb = load_embeddings(path)
+    rows = task_rows(read_index(Path(raw_dir) / "index.parquet"), emb, task, str(path))
+    if not (rows["split"] == "train").any():
+        raise BaselineDataError(empty_message(task))
+    return rows, emb, _sha1(path)
+
+
+def _train_job(job: tuple) -> tuple[str, str, dict, dict | None]:
+    algo, task, p, raw_dir, emb_dir, out_dir, n_frames = job
+    rows, emb, sha = _task_data(p, raw_dir, emb_dir, task)
+    return (algo, task, *train_one(algo, task, rows, emb, sha, p, n_frames, Path(out_dir) / algo / task))
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # p.workers processes share the cores
 
 
 def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tracking: bool = True) -> dict:
-    """Train every ``p.algos`` × ``p.tasks`` policy; returns algo → task → meta."""
-    index = read_index(Path(raw_dir) / "index.parquet")
+    """Train every ``p.algos`` × ``p.tasks`` policy, ``p.workers`` (algo, task) pairs at a time in spawned
+    processes of one torch thread each (1: in this process), and log each to MLflow as it ends; returns
+    algo → task → meta. Each pair is seeded alone (``p.seed``), so the order they run in does not matter."""
+    for task in p.tasks:  # fail before any training on missing or empty data
+        _task_data(p, raw_dir, emb_dir, task)
     client = experiment_id = None
     if tracking:
         from mlflow.tracking import MlflowClient
@@ -358,22 +373,31 @@ def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tra
         uri = tracking_uri()
         client = MlflowClient(tracking_uri=uri)
         experiment_id = ensure_experiment(p.mlflow_experiment, uri)  # tagged: MLflow opens it on its runs list
-    out: dict = {}
-    for task in p.tasks:
-        path = Path(emb_dir) / p.encoder / f"{task}.npz"
-        if not path.exists():
-            raise FileNotFoundError(f"embeddings {path} are missing: run `dvc repro encode` with encode.encoder: "
-                                    f"{p.encoder} and {task} in encode.tasks (or set baselines.encoder / "
-                                    "baselines.tasks to what was encoded)")
-        emb = load_embeddings(path)
-        rows = task_rows(index, emb, task, str(path))
-        if not (rows["split"] == "train").any():
-            raise BaselineDataError(empty_message(task))
-        sha = _sha1(path)
-        for algo in p.algos:
-            out.setdefault(algo, {})[task] = train_one(algo, task, rows, emb, sha, p, n_frames,
-                                                       Path(out_dir) / algo / task, client, experiment_id)
-    return out
+    jobs = [(algo, task, p, Path(raw_dir), Path(emb_dir), Path(out_dir), n_frames) for task in p.tasks for algo in p.algos]
+    done: dict = {}
+    with contextlib.ExitStack() as stack:
+        if p.workers > 1 and len(jobs) > 1:
+            pool = stack.enter_context(mp.get_context("spawn").Pool(min(p.workers, len(jobs)), initializer=_init_worker))
+            results = pool.imap_unordered(_train_job, jobs)
+        else:
+            results = map(_train_job, jobs)
+        for algo, task, meta, record in results:
+            if client is not None and record is not None:
+                _log_run(client, experiment_id, algo, task, p, record)
+            done[algo, task] = meta
+    return {algo: {task: done[algo, task] for task in p.tasks} for algo in p.algos}
+
+
+def write_metrics(metas: dict, path, seconds: float) -> dict:
+    """A baselines stage's metrics file: per algo and task the sizes, seconds and held-out check of
+    :func:`train_all`'s metas (the keys below), and the stage's ``seconds``."""
+    keys = ("n_transitions", "n_attempts_train", "train_success_rate", "train_seconds", "guess_check", "d3rlpy_class")
+    metrics = {"results": {a: {t: {k: m[k] for k in keys} for t, m in ts.items()} for a, ts in metas.items()},
+               "stage_seconds": round(seconds, 1)}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(metrics, indent=1, sort_keys=True) + "\n")
+    log.info("wrote %s (%.1f s)", path, metrics["stage_seconds"])
+    return metrics
 
 
 def load_trained(model_dir: Path, algo: str, task: str, device: str = "cpu"):

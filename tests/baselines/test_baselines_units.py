@@ -75,12 +75,13 @@ def test_missing_embeddings_and_no_success_to_imitate_stop_with_the_fix(tmp_path
     from ise.params import BaselinesParams
 
     _write_task(tmp_path, "open_box", success=False)
-    p = BaselinesParams(algos=["bc"], tasks=["open_box", "turn_faucet"], n_steps=2, n_steps_per_epoch=1)
+    p = BaselinesParams(algos=["bc"], tasks=["open_box"], n_steps=2, n_steps_per_epoch=1)
     with pytest.raises(BaselineDataError, match="no successful training attempt.*baselines.bc_data: all"):
         train_all(p, tmp_path / "raw", tmp_path / "emb", tmp_path / "out", 8, tracking=False)
-    p = BaselinesParams(algos=["bc"], tasks=["turn_faucet"])
+    p = BaselinesParams(algos=["bc"], tasks=["open_box", "turn_faucet"])
     with pytest.raises(FileNotFoundError, match=r"turn_faucet.npz are missing: run `dvc repro encode`"):
         train_all(p, tmp_path / "raw", tmp_path / "emb", tmp_path / "out", 8, tracking=False)
+    assert not (tmp_path / "out").exists()  # every task's data is checked before any training
 
 
 def test_a_missing_policy_names_the_stage(tmp_path):
@@ -98,8 +99,17 @@ def test_baselines_params_validate(tmp_path):
         load_section(tmp_path / "p.yaml", "baselines")
     assert "baselines.frame_dim" in str(err.value)
     p = load_section("params.yaml", "baselines")
-    assert p.algos == ["bc", "cql", "pearl_ac", "hipmdp_ac"] and p.bc_data == "success"
+    assert p.algos == ["bc", "cql"] and p.bc_data == "success"
     assert {"bc", "cql"} <= set(load_section("params.yaml", "evaluate").variants)
+    # the latent-context four run in their own pipeline, which trains the -AC policies its variants need
+    latent = load_section("params.yaml", "latent")
+    assert latent.algos == ["pearl_ac", "hipmdp_ac"] and latent.n_trials == 30
+    assert not set(latent.variants) & set(load_section("params.yaml", "evaluate").variants)
+    (tmp_path / "l.yaml").write_text("latent:\n  variants: [pearl_ise]\n")
+    assert load_section(tmp_path / "l.yaml", "latent").algos == ["pearl_ac"]  # an -ISE row needs its -AC's latent
+    (tmp_path / "l.yaml").write_text("latent:\n  variants: [ours]\n")
+    with pytest.raises(ParamsError, match="latent.variants"):
+        load_section(tmp_path / "l.yaml", "latent")
 
 
 def test_the_policy_variants_are_in_the_variant_table_and_run_trial_refuses_them():
