@@ -86,3 +86,37 @@ def test_the_two_claims_are_decided_in_words_from_the_paired_differences():
     assert "- ours < PEARL-AC: separated on 1 of 2 tasks (push_bar); overall yes (+1.42 ± " in md
     assert "- PEARL-ISE < PEARL-AC overall: yes (-1.38 ± " in md  # (−6.75 / 3 − 0.5 / 1) / 2
     assert "HiP-MDP" not in md.split("conclusions, as measured")[1]  # not run: no claim
+
+
+def _write(path, replans: list[int], calibration: str | None = None) -> None:
+    import json
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({**_rec(replans), "action_calibration_sha1": calibration}))
+
+
+def test_the_report_reads_make_latents_records_beside_the_evaluate_stages_ours(tmp_path, load_script):
+    import json
+
+    stage = load_script("stages/report.py")
+    ev, latent, out = tmp_path / "eval", tmp_path / "latent" / "eval", tmp_path / "tables"
+    out.mkdir()
+    for t in TASKS:
+        _write(ev / "ours" / f"{t}.json", [2, 3, 4, 3], "new")
+    # nothing run yet: every latent row is 'not run', with the command that runs them
+    stage.write_appendix(out, tmp_path / "none.json", tmp_path / "none.json", ev, TASKS, latent_dir=latent)
+    data = json.loads((out / "appendix.json").read_text())["latent_context"]
+    assert set(data["not_run"]) == {"hipmdp_ac", "pearl_ac", "hipmdp_ise", "pearl_ise"} and data["stale"] == []
+    assert "`make latent`" in (out / "appendix.md").read_text()
+    # an old evaluate record of pearl_ac (when the rows were in the default) loses to make latent's
+    _write(ev / "pearl_ac" / "push_bar.json", [13, 13, 13, 13])
+    _write(ev / "pearl_ac" / "open_box.json", [13, 13, 13, 13])
+    for t in TASKS:
+        _write(latent / "pearl_ac" / f"{t}.json", [8, 9, 13, 10])  # a policy decodes no plan: no stamp
+        _write(latent / "pearl_ise" / f"{t}.json", [3, 3, 4, 4], "old" if t == "open_box" else "new")
+    stage.write_appendix(out, tmp_path / "none.json", tmp_path / "none.json", ev, TASKS, latent_dir=latent)
+    data = json.loads((out / "appendix.json").read_text())["latent_context"]
+    assert data["pearl_ac"]["push_bar"]["replans_mean"] == 10.0 and set(data["not_run"]) == {"hipmdp_ac", "hipmdp_ise"}
+    assert data["paired_vs_ours"]["pearl_ise"]["push_bar"]["mean"] == pytest.approx(0.5)
+    assert data["stale"] == ["pearl_ise/open_box"]  # decoded with another action calibration than ours
+    assert "**Stale**: pearl_ise/open_box" in (out / "appendix.md").read_text()
