@@ -92,7 +92,8 @@ def _write(path, replans: list[int], calibration: str | None = None) -> None:
     import json
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({**_rec(replans), "action_calibration_sha1": calibration}))
+    path.write_text(json.dumps({**_rec(replans), "variant": path.parent.name, "task": path.stem,
+                                "action_calibration_sha1": calibration}))
 
 
 def test_the_report_reads_make_latents_records_beside_the_evaluate_stages_ours(tmp_path, load_script):
