@@ -251,8 +251,9 @@ def _log_run(client, experiment_id, algo: str, task: str, p, record: dict) -> No
 
     run_id = client.create_run(experiment_id, run_name=f"{algo}/{task}", tags={"algo": algo, "task": task}).info.run_id
     params = [Param(k, str(v)) for k, v in flatten({"baselines": p.model_dump()}, sep=".").items()]
-    metrics = [Metric(k, v, 0, step) for k, v, step in record["curve"]]
-    metrics += [Metric(k, float(v), 0, 0) for k, v in record["metrics"].items()]
+    now = int(time.time() * 1000)  # the curve's points are logged together, at the end, by step
+    metrics = [Metric(k, v, now, step) for k, v, step in record["curve"]]
+    metrics += [Metric(k, float(v), now, 0) for k, v in record["metrics"].items()]
     for i in range(0, max(len(params), len(metrics)), 100):  # MLflow's batch limits
         client.log_batch(run_id, params=params[i:i + 100], metrics=metrics[i:i + 100])
     if record["config"] is not None:
