@@ -550,11 +550,12 @@ class EvaluateParams(SectionModel):
         default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql"],
         min_length=1)
     """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
-    the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess: trained by the baselines stage);
-    and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in place
-    of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the baselines stage's pearl_ac / hipmdp_ac).
+    the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess, from the policies under the
+    stage's `--baselines`: the baselines stage's bc / cql, or pearl_ac / hipmdp_ac where baselines.algos has
+    them); and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in
+    place of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the pearl_ac / hipmdp_ac policy).
     The default is Table 1's rows and the two ablation rows; the latent-context four run in their own
-    pipeline (`make latent`, section `latent`)."""
+    pipeline (`make latent`, section `latent`, whose `latent_baselines` stage trains the -AC policies)."""
     tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated (the suite's; the door pipeline's `door_eval` evaluates `open_door` on its joint model)."""
     n_trials: int = Field(8, ge=1)

@@ -7,7 +7,7 @@ Usage: python stages/latent.py --params params.yaml --models data/models --embed
 The evaluate stage's trials (`ise.eval.run`) of `latent.variants` (HiP-MDP-AC, PEARL-AC: their policies
 pick each guess; HiP-MDP-ISE, PEARL-ISE: ours with their latent in place of retrieval) at
 `latent.n_trials` per task, on Table 1's seeds and θ, with the default pipeline's model and database and
-the policies the pipeline's `baselines` stage trained (`--baselines`); every other setting as the
+the policies the pipeline's `latent_baselines` stage trained (`--baselines`); every other setting as the
 `evaluate` section says. Writes `<out>/eval/<variant>/<task>.json` as the evaluate stage does, and
 `<out>/summary.json`: the appendix table (`ise.eval.report.latent_context_summary`) beside the evaluate
 stage's ours (`--ours`), paired by seed. MLflow runs in `latent.mlflow_experiment` (tagged `sweep` =

@@ -1,6 +1,6 @@
 # The latent-context baselines (issue 25; params `latent`): HiP-MDP-AC and PEARL-AC as policies,
 # HiP-MDP-ISE and PEARL-ISE as ours with their latent in place of retrieval. A pipeline of its own, so the
-# default `dvc repro` never runs it (~25 min on 2 AVX2 cores at T = 30). It reads the default pipeline's
+# default `dvc repro` never runs it (18 min on 2 AVX2-emulated cores at T = 30). It reads the default pipeline's
 # model, database and Table 1's ours (reports/eval), so run the default pipeline first. Run it with
 # `make latent`:
 #   dvc repro experiments/latent/dvc.yaml   (latent_baselines -> latent)

@@ -25,6 +25,18 @@ LATENT_ALGOS: Final[tuple[str, ...]] = ("pearl_ac", "hipmdp_ac")
 ALGOS: Final[tuple[str, ...]] = ("bc", "cql", *LATENT_ALGOS)
 """Baseline algorithms; each is also an `evaluate` / `report` variant of the same name."""
 
+
+
+def train_hint(algo: str, task: str | None = None) -> str:
+    """The command that (re)trains ``algo``'s policies: the default pipeline's baselines stage for bc / cql,
+    `make latent`'s latent_baselines stage (into data/latent/baselines) for the latent-context ones."""
+    where = f" and {task} in baselines.tasks" if task else ""
+    if algo in LATENT_ALGOS:
+        return (f"run `make latent` (its latent_baselines stage trains into data/latent/baselines) with a variant "
+                f"that needs {algo} in latent.variants{where}")
+    return f"run `dvc repro baselines` with {algo} in baselines.algos{where}"
+
+
 D3RLPY_VERSION: Final = "2.8.0"
 """The pinned d3rlpy (pyproject.toml). 2.8.1 requires gymnasium 1.0.0, which metaworld 3.1.1 rejects."""
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ise.baselines import LATENT_ALGOS
+from ise.baselines import LATENT_ALGOS, train_hint
 from ise.baselines.dataset import ObservationSpec, action_to_guess
 from ise.baselines.latent import fit_latent_map
 from ise.baselines.train import load_trained
@@ -49,7 +49,7 @@ class PolicyContext:
         f = self.encoder.encode_frames(rgb[None])[0]
         if f.shape != self.spec.frame_mean.shape:
             raise ValueError(f"first-frame feature has shape {f.shape}, the {self.algo} policy of {self.task} was "
-                             f"trained on {self.spec.frame_mean.shape}: run `dvc repro baselines`")
+                             f"trained on {self.spec.frame_mean.shape}: {train_hint(self.algo)}")
         return f
 
     def history(self, video: np.ndarray) -> np.ndarray:
@@ -74,7 +74,7 @@ def _load_policy(algo: str, task: str, paths: dict, device: str = "cpu") -> tupl
     emb_path = Path(paths["embeddings"]) / spec.encoder / f"{task}.npz"
     emb = load_embeddings(emb_path)
     if hashlib.sha1(emb_path.read_bytes()).hexdigest() != meta["emb_sha1"]:
-        raise ValueError(f"{emb_path} changed since the {algo} policy of {task} was trained: run `dvc repro baselines`")
+        raise ValueError(f"{emb_path} changed since the {algo} policy of {task} was trained: {train_hint(algo)}")
     encoder = make_encoder(spec.encoder, weights=None if spec.encoder == "pixels" else paths.get("weights"))
     retriever = Retriever(emb, encoder, np.asarray(emb["canonical_pca"]), n_frames=spec.n_frames)
     return model, spec, emb, encoder, retriever

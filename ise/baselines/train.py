@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ise.baselines import D3RLPY_VERSION, require_d3rlpy
+from ise.baselines import D3RLPY_VERSION, require_d3rlpy, train_hint
 from ise.baselines.dataset import (
     BaselineDataError,
     ObservationSpec,
@@ -254,12 +254,16 @@ def _log_run(client, experiment_id, algo: str, task: str, p, record: dict) -> No
     now = int(time.time() * 1000)  # the curve's points are logged together, at the end, by step
     metrics = [Metric(k, v, now, step) for k, v, step in record["curve"]]
     metrics += [Metric(k, float(v), now, 0) for k, v in record["metrics"].items()]
-    for i in range(0, max(len(params), len(metrics)), 100):  # MLflow's batch limits
-        client.log_batch(run_id, params=params[i:i + 100], metrics=metrics[i:i + 100])
-    if record["config"] is not None:
-        client.log_text(run_id, record["config"], "d3rlpy_config.json")
-    for path in record["artifacts"]:
-        client.log_artifact(run_id, path)
+    try:
+        for i in range(0, max(len(params), len(metrics)), 100):  # MLflow's batch limits
+            client.log_batch(run_id, params=params[i:i + 100], metrics=metrics[i:i + 100])
+        if record["config"] is not None:
+            client.log_text(run_id, record["config"], "d3rlpy_config.json")
+        for path in record["artifacts"]:
+            client.log_artifact(run_id, path)
+    except BaseException as e:  # a kill or an error while logging: the run ends so, not RUNNING
+        client.set_terminated(run_id, "KILLED" if isinstance(e, KeyboardInterrupt) else "FAILED")
+        raise
     client.set_terminated(run_id)
 
 
@@ -359,6 +363,7 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)  # p.workers processes share the cores
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")  # spawned: none yet
 
 
 def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tracking: bool = True) -> dict:
@@ -407,8 +412,7 @@ def load_trained(model_dir: Path, algo: str, task: str, device: str = "cpu"):
     d = Path(model_dir) / algo / task
     model_file = LATENT_FILE if algo in LATENT_ALGOS else MODEL_FILE
     if not (d / META_FILE).exists() or not (d / model_file).exists() or not (d / OBS_FILE).exists():
-        raise FileNotFoundError(f"the {algo} policy for {task} ({d}) is missing: run `dvc repro baselines` "
-                                f"with {algo} in baselines.algos and {task} in baselines.tasks")
+        raise FileNotFoundError(f"the {algo} policy for {task} ({d}) is missing: {train_hint(algo, task)}")
     spec = ObservationSpec.load(d / OBS_FILE)
     if algo in LATENT_ALGOS:
         return load_latent(d, spec, device), spec, json.loads((d / META_FILE).read_text())

@@ -20,7 +20,7 @@ import logging
 import shutil
 from pathlib import Path
 
-from ise.baselines import LATENT_ALGOS
+from ise.baselines import LATENT_ALGOS, train_hint
 from ise.baselines.train import LATENT_FILE, MODEL_FILE
 from ise.constants import CKPT_FILE
 from ise.deps import ROOT, code_sha1
@@ -134,8 +134,7 @@ def policy_setting(p, policies: list[str], baselines: Path) -> dict:
             # bc / cql: d3rlpy's model.d3; pearl_ac / hipmdp_ac: latent.pt (and HiP-MDP's d3rlpy policy.d3)
             files = [d / LATENT_FILE, d / "policy.d3"] if algo in LATENT_ALGOS else [d / MODEL_FILE]
             if not files[0].exists():
-                raise SystemExit(f"the {algo} policy {files[0]} is missing: run `dvc repro baselines` with {algo} in "
-                                 f"baselines.algos and {task} in baselines.tasks")
+                raise SystemExit(f"the {algo} policy {files[0]} is missing: {train_hint(algo, task)}")
             h = hashlib.sha1()
             for f in files:
                 if f.exists():

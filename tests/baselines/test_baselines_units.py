@@ -89,6 +89,8 @@ def test_a_missing_policy_names_the_stage(tmp_path):
 
     with pytest.raises(FileNotFoundError, match="run `dvc repro baselines`"):
         load_trained(tmp_path, "cql", "push_bar")
+    with pytest.raises(FileNotFoundError, match="run `make latent` .*latent_baselines.*pearl_ac in latent.variants"):
+        load_trained(tmp_path, "pearl_ac", "push_bar")  # the latent-context policies are that pipeline's
 
 
 def test_baselines_params_validate(tmp_path):

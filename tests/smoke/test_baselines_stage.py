@@ -69,6 +69,7 @@ def test_baselines_then_evaluate_and_report(tiny_data, smoke_params, tmp_path):
     _run(["stages/report.py", "--params", str(params), "--eval", str(tmp_path / "eval"),
           "--calibration", "reports/calibration/summary.json", "--conditioning", str(tmp_path / "none.json"),
           "--sweeps", str(tmp_path / "no_sweeps"), "--data-scale", str(tmp_path / "no_data_scale"),
+          "--latent", str(tmp_path / "no_latent"),
           "--figures", str(tmp_path / "figures"), "--out", str(tmp_path / "tables")], tmp_path)
     table = (tmp_path / "tables" / "main.md").read_text()
     assert "| cql |" in table and "| paper: CQL | 400 | 9.96 ± 0.20 |" in table and "| paper: BC |" in table
