@@ -478,8 +478,9 @@ class BaselinesParams(SectionModel):
     collection's wrong guesses are drawn at random, so imitating them learns their average). CQL always
     learns from every attempt with its reward."""
     workers: int = Field(2, ge=1)
-    """Processes training (algorithm, task) pairs side by side, one torch thread each (these small MLPs
-    run as fast on one thread as on two: benchmarks in the README); 1 trains them in this process."""
+    """Processes training (algorithm, task) pairs side by side, one torch thread each: two such pairs train
+    1.2-1.5x faster than one after another on two threads (`benchmarks/baselines.py`); 1 trains them in this
+    process."""
     n_steps: int = Field(1000, ge=1)
     """Gradient steps per (algorithm, task) (continuous CQL costs ~15x a BC step: it dominates the stage)."""
     n_steps_per_epoch: int = Field(250, ge=1)

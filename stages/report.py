@@ -143,10 +143,9 @@ def calibration_stale(records: Path, eval_dir: Path, variants, tasks) -> list[st
 def latent_stale(latent: dict[str, dict[str, dict]], ours: dict[str, dict]) -> list[str]:
     """The ``variant/task`` cells of the latent pipeline's records that plan (the -ISE rows) decoded with
     another (or an unrecorded) action calibration than ours' record of the task in the evaluate stage."""
-    mine = {f"{v}/{t}": r.get("action_calibration_sha1") for v, ts in latent.items() if v in ISE_LATENTS
-            for t, r in ts.items() if t in ours}
-    ref = {f"{v}/{t}": ours[t].get("action_calibration_sha1") for v, ts in latent.items() for t in ts if t in ours}
-    return list(ablations.calibration_mismatch(mine, ref))
+    cells = [(v, t) for v, ts in latent.items() if v in ISE_LATENTS for t in ts if t in ours]
+    return list(ablations.calibration_mismatch({f"{v}/{t}": latent[v][t].get("action_calibration_sha1") for v, t in cells},
+                                               {f"{v}/{t}": ours[t].get("action_calibration_sha1") for v, t in cells}))
 
 
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,

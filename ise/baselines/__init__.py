@@ -26,7 +26,6 @@ ALGOS: Final[tuple[str, ...]] = ("bc", "cql", *LATENT_ALGOS)
 """Baseline algorithms; each is also an `evaluate` / `report` variant of the same name."""
 
 
-
 def train_hint(algo: str, task: str | None = None) -> str:
     """The command that (re)trains ``algo``'s policies: the default pipeline's baselines stage for bc / cql,
     `make latent`'s latent_baselines stage (into data/latent/baselines) for the latent-context ones."""

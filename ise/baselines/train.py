@@ -339,13 +339,19 @@ def train_latent_one(algo: str, task: str, rows, emb: dict, emb_sha1: str, p, n_
     return meta, record
 
 
-def _task_data(p, raw_dir: Path, emb_dir: Path, task: str):
-    """(rows, embeddings, their sha1) of ``task``'s attempts; a clear error where they are missing or empty."""
+def _embeddings_path(p, emb_dir: Path, task: str) -> Path:
+    """``task``'s embeddings file; a clear error where it is missing."""
     path = Path(emb_dir) / p.encoder / f"{task}.npz"
     if not path.exists():
         raise FileNotFoundError(f"embeddings {path} are missing: run `dvc repro encode` with encode.encoder: "
                                 f"{p.encoder} and {task} in encode.tasks (or set baselines.encoder / "
                                 "baselines.tasks to what was encoded)")
+    return path
+
+
+def _task_data(p, raw_dir: Path, emb_dir: Path, task: str):
+    """(rows, embeddings, their sha1) of ``task``'s attempts; a clear error where they are missing or empty."""
+    path = _embeddings_path(p, emb_dir, task)
     emb = load_embeddings(path)
     rows = task_rows(read_index(Path(raw_dir) / "index.parquet"), emb, task, str(path))
     if not (rows["split"] == "train").any():
@@ -370,8 +376,8 @@ def train_all(p, raw_dir: Path, emb_dir: Path, out_dir: Path, n_frames: int, tra
     """Train every ``p.algos`` × ``p.tasks`` policy, ``p.workers`` (algo, task) pairs at a time in spawned
     processes of one torch thread each (1: in this process), and log each to MLflow as it ends; returns
     algo → task → meta. Each pair is seeded alone (``p.seed``), so the order they run in does not matter."""
-    for task in p.tasks:  # fail before any training on missing or empty data
-        _task_data(p, raw_dir, emb_dir, task)
+    for task in p.tasks:  # fail before any training on a missing file (each job loads its task's data)
+        _embeddings_path(p, emb_dir, task)
     client = experiment_id = None
     if tracking:
         from mlflow.tracking import MlflowClient
