@@ -147,15 +147,15 @@ baselines:
   mlflow_experiment: baselines
 
 evaluate:
-  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, bc, cql]  # design §2 (also: attract; the latent-context pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise: section latent)
+  variants: [avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, ours_posterior, bc, cql]  # design §2 (ours_posterior: retrieval from every failure, an extension; also: attract; the latent-context pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise: section latent)
   tasks: [push_bar, pick_bar, slide_brick, open_box, turn_faucet]
   n_trials: 8           # T per (variant, task) unless n_trials_by_variant says otherwise
-  n_trials_by_variant: {avdc: 30, ours: 30, bc: 30, cql: 30}  # per-variant T (Table 1's rows 30); trial i has the same seed and θ for every variant
+  n_trials_by_variant: {avdc: 30, ours: 30, ours_posterior: 30, bc: 30, cql: 30}  # per-variant T (Table 1's rows 30); trial i has the same seed and θ for every variant
   max_attempts: 14      # M
   seed_start: 200000    # trial seeds (disjoint from collection and calibration)
   n_candidates: 2       # n for the variants that reject / attract
   tau: 0.1              # retrieval temperature: p_i ~ exp(-d_i / tau)
-  retrieval_query: latest  # latest failed interaction | all of B_I
+  retrieval_query: latest  # latest failed interaction | all of B_I (distances averaged; ours_posterior reads every failure regardless)
   match_layout: true    # retrieved object -> the same-θ training object on the layout nearest to the scene
   layout_distance: object  # nearest layout by: object (the task object's first-frame mask) | frame (whole first frame, encoder distance)
   refine_steps: 20      # ours_refine: Adam steps on the embedding per replan (reference: 40-100)
@@ -201,13 +201,15 @@ data_scale:             # the data-scale ablation: its own pipeline (experiments
   mlflow_experiment: data_scale
 
 report:
-  variants: [cql, bc, avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection]
+  variants: [cql, bc, avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, ours_posterior]
   reference: ours       # normalised overall divides by this variant's mean
   pairs:                # paired differences a - b per task (same seeds); the first is a row of Table 1
     - [avdc, ours]
     - [ours_no_retrieval, ours]
     - [ours_no_rejection, ours]
     - [ours_refine, ours]
+    - [ours_posterior, ours]
+    - [avdc, ours_posterior]
 
 latent:                 # the latent-context baselines (issue 25): their own pipeline (experiments/latent/dvc.yaml), run by `make latent`
   variants: [pearl_ac, hipmdp_ac, pearl_ise, hipmdp_ise]  # -AC: policies (trained by latent_baselines with the baselines section's settings into data/latent/baselines); -ISE: ours with their latent in place of retrieval

@@ -537,7 +537,8 @@ def sampler_problem(solver: str, spacing: str, steps: int | None = None,
 REJECT_KERNELS = ("l2", "features", "masked_l2", "masked_features", "dinov2")
 """Rejection distances (`evaluate.reject_kernel`), built by :func:`ise.planning.rejection.make_kernel`."""
 
-VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", *BASELINE_ALGOS,
+VARIANTS = ("avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "attract", "ours_posterior",
+            *BASELINE_ALGOS,
             "pearl_ise", "hipmdp_ise")
 Variant = Literal[VARIANTS]  # the method variants of design §2 (Literal of a tuple = Literal of its items)
 
@@ -548,14 +549,16 @@ class EvaluateParams(SectionModel):
     an MLflow parent run per (variant, task) with a child run per trial."""
 
     variants: list[Variant] = Field(
-        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection", "bc", "cql"],
+        default_factory=lambda: ["avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection",
+                                 "ours_posterior", "bc", "cql"],
         min_length=1)
-    """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract;
+    """Method variants (design §2 table): avdc, ours, ours_refine, ours_no_retrieval, ours_no_rejection, attract,
+    ours_posterior (an extension: retrieval from every failure of the trial, `retrieval.posterior_probs`);
     the baselines bc, cql, pearl_ac, hipmdp_ac (their policy picks each guess, from the policies under the
     stage's `--baselines`: the baselines stage's bc / cql, or pearl_ac / hipmdp_ac where baselines.algos has
     them); and pearl_ise, hipmdp_ise: ours with that policy's latent, mapped into the state-embedding space, in
     place of retrieval (`ise.baselines.latent.LatentEmbedding`; they need the pearl_ac / hipmdp_ac policy).
-    The default is Table 1's rows and the two ablation rows; the latent-context four run in their own
+    The default is Table 1's rows, the two ablation rows and ours_posterior; the latent-context four run in their own
     pipeline (`make latent`, section `latent`, whose `latent_baselines` stage trains the -AC policies)."""
     tasks: list[AnyTask] = Field(default_factory=lambda: list(TASKS), min_length=1)
     """Tasks evaluated (the suite's; the door pipeline's `door_eval` evaluates `open_door` on its joint model)."""
@@ -564,7 +567,7 @@ class EvaluateParams(SectionModel):
     `seed_start + i` and θ drawn from the evaluation range with that seed, the same for every variant
     (paired comparisons over the trials two variants have in common)."""
     n_trials_by_variant: dict[Variant, Annotated[int, Field(ge=1)]] = Field(
-        default_factory=lambda: {"avdc": 30, "ours": 30, "bc": 30, "cql": 30})
+        default_factory=lambda: {"avdc": 30, "ours": 30, "ours_posterior": 30, "bc": 30, "cql": 30})
     """Per-variant T overriding `n_trials` (keys: variant names; variants not evaluated are ignored):
     more trials where the paired difference avdc − ours is read, fewer for the ablations."""
     max_attempts: int = Field(14, ge=1)
@@ -576,7 +579,8 @@ class EvaluateParams(SectionModel):
     tau: float = Field(0.1, ge=1e-6)
     """Retrieval temperature τ: p_i ∝ exp(−d_i / τ) over the training videos' features."""
     retrieval_query: Literal["latest", "all"] = "latest"
-    """Which failed interactions form the query: the latest (paper) or all of B_I (distances averaged)."""
+    """Which failed interactions form the query: the latest (paper) or all of B_I (distances averaged).
+    The variant `ours_posterior` reads every failure whatever this says (a product over θ)."""
     match_layout: bool = True
     """Retrieval on crossed data: replace each retrieved object by the training object with its θ on
     the training layout whose first frame is nearest to the current scene (`Retriever.nearest_layout`)."""
@@ -676,14 +680,15 @@ class ReportParams(SectionModel):
     """The regenerated tables (`reports/tables/`): Table 1 and the runtime table beside the paper's."""
 
     variants: list[Variant] = Field(
-        default_factory=lambda: ["cql", "bc", "avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection"],
+        default_factory=lambda: ["cql", "bc", "avdc", "ours", "ours_refine", "ours_no_retrieval", "ours_no_rejection",
+                                 "ours_posterior"],
         min_length=1)
     """Rows of Table 1, in order (the paper's: CQL, BC, AVDC, Ours (Refine), Ours)."""
     reference: Variant = "ours"
     """Normalised overall: each task's mean divided by this variant's mean (paper: ours = 1.00)."""
     pairs: list[tuple[Variant, Variant]] = Field(
         default_factory=lambda: [("avdc", "ours"), ("ours_no_retrieval", "ours"), ("ours_no_rejection", "ours"),
-                                 ("ours_refine", "ours")])
+                                 ("ours_refine", "ours"), ("ours_posterior", "ours"), ("avdc", "ours_posterior")])
     """Paired differences a − b of replans per task over the trials both ran (same seeds and θ), with
     s.e., a sign test and whether they are separated at 2 s.e.; the first pair is also a row of Table 1.
     Pairs whose variants are not both in `variants` are skipped."""

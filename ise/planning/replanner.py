@@ -46,13 +46,13 @@ class Variant:
 
     name: str
     n: int  # candidates per replan (after the first attempt)
-    belief: str  # "retrieval" | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature) | "context" (all earlier attempts) | "latent" (a latent-context baseline's latent, mapped)
+    belief: str  # "retrieval" | "posterior" (retrieval from every failure) | "refine" | "none" (null embedding) | "latest_failure" (its PCA feature) | "context" (all earlier attempts) | "latent" (a latent-context baseline's latent, mapped)
     select: str  # "reject" | "attract" | "first" | "policy" (bc / cql: no plan, see ise/baselines/policy.py)
 
     @property
     def reads_interactions(self) -> bool:
         """Whether its belief update reads the failed interaction videos B_I."""
-        return self.belief in ("retrieval", "refine", "latent")
+        return self.belief in ("retrieval", "posterior", "refine", "latent")
 
 
 VARIANTS: dict[str, tuple[str, str]] = {
@@ -62,6 +62,9 @@ VARIANTS: dict[str, tuple[str, str]] = {
     "ours_no_retrieval": ("none", "reject"),
     "ours_no_rejection": ("retrieval", "first"),
     "attract": ("retrieval", "attract"),
+    # an extension: retrieval reads every failed interaction of the trial as evidence on θ
+    # (ise.planning.retrieval.posterior_probs), the paper's only the latest one
+    "ours_posterior": ("posterior", "reject"),
     # the baselines of Table 1: a trained policy maps (first frame, latest failed interaction) to the guess
     "bc": ("latest_failure", "policy"),
     "cql": ("latest_failure", "policy"),
@@ -137,7 +140,7 @@ class _Trial:
             self.solved_at = attempt
             return
         self.failed_plans.append(a.candidates[a.pick])
-        if self.v.belief == "retrieval":
+        if self.v.belief in ("retrieval", "posterior"):
             self.failed_videos.append(a.step.rollout.frames)
         elif self.v.belief == "refine":
             self.failed_clips.append(ctx.planner.to_model_video(a.step.rollout.frames))
@@ -154,10 +157,12 @@ def _belief(ctx: TaskContext, scene, p, seed: int, k: int, t: _Trial, n: int, rn
             info: dict) -> tuple[np.ndarray | None, int | None]:
     """The n state vectors variant ``t.v`` conditions attempt k on (None: the null embedding), and the
     best retrieved object's row (for attraction); seconds and retrieval / refinement facts into sec, info."""
-    if t.v.belief == "retrieval":
+    if t.v.belief in ("retrieval", "posterior"):
         t0 = time.perf_counter()
-        query = np.stack(t.failed_videos[-1:] if p.retrieval_query == "latest" else t.failed_videos)
-        got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None, scene.mask)
+        every = t.v.belief == "posterior" or p.retrieval_query == "all"
+        query = np.stack(t.failed_videos if every else t.failed_videos[-1:])
+        got = ctx.retriever.sample(query, n, p.tau, rng, scene.rgb if p.match_layout else None, scene.mask,
+                                   combine="posterior" if t.v.belief == "posterior" else "mean")
         info["retrieved_hidden"] = [_py(h) for h in got["hidden"]]
         sec["retrieve"] = time.perf_counter() - t0
         return got["states"], got["best_object_row"]

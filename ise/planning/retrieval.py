@@ -53,6 +53,42 @@ def layout_mask_signatures(env, rows, object_ids) -> np.ndarray:
     return np.stack(out)
 
 
+def posterior_probs(logits: np.ndarray, entry_hidden: np.ndarray) -> np.ndarray:
+    """p over the N entries from every failed interaction at once: the ``ours_posterior`` extension.
+
+    ``logits`` (Q, N) = −d_qi / τ, one row per failed interaction of the trial (oldest first);
+    ``entry_hidden`` (N,): the θ label of each entry. Each failure q is read as a likelihood of θ, the
+    mean over θ's entries of exp(−d_qi / τ) (so every θ value has the same prior weight, however many
+    entries it has); the failures are independent evidence, so P(θ | B_I) ∝ Π_q of them. Entry i then
+    gets P(θ_i | B_I) times its share of θ_i's entries under the *latest* failure:
+
+        p_i = P(θ_i | B_I) · exp(−d_Qi / τ) / Σ_{j: θ_j = θ_i} exp(−d_Qj / τ).
+
+    With one failure and every θ value holding as many entries, p_i is the paper's exp(−d_i / τ) / Z.
+    The paper's retrieval reads only the latest failure, so what it learned from the earlier ones
+    survives only through the rejection of plans like theirs; here it accumulates, as a belief over θ
+    does (cf. design §5's information floor, which assumes every failure is used).
+    """
+    logits = np.atleast_2d(np.asarray(logits, np.float64))
+    labels, group = np.unique(np.asarray(entry_hidden).astype(str), return_inverse=True)
+    n_q, n_groups = len(logits), len(labels)
+    if logits.shape[1] != len(group):
+        raise ValueError(f"{logits.shape[1]} logits per failure for {len(group)} entries")
+    # per failure and θ: the log of the mean of exp(logit) over θ's entries, each group shifted by its
+    # own maximum, so that no θ underflows however far its entries lie (any τ)
+    peak = np.full((n_q, n_groups), -np.inf)
+    for q in range(n_q):
+        np.maximum.at(peak[q], group, logits[q])
+    e = np.exp(logits - peak[:, group])  # (Q, N), 1 at each θ's nearest entry
+    sums = np.stack([np.bincount(group, weights=e[q], minlength=n_groups) for q in range(n_q)])
+    log_lik = peak + np.log(sums / np.bincount(group, minlength=n_groups))  # (Q, G)
+    log_post = log_lik.sum(axis=0)
+    post = np.exp(log_post - log_post.max())
+    post /= post.sum()
+    within = e[-1] / sums[-1][group]  # the latest failure's share of each entry within its θ
+    return post[group] * within
+
+
 def sample_entries(probs: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """n entry indices per query row (with replacement, as the paper's multinomial)."""
     return np.stack([rng.choice(probs.shape[1], size=n, replace=True, p=row) for row in np.atleast_2d(probs)])
@@ -101,13 +137,20 @@ class Retriever:
         z = (self.encoder.encode(sub) - self.mean) @ self.components.T
         return z / np.maximum(np.linalg.norm(z, axis=1, keepdims=True), 1e-12)
 
-    def probs(self, videos: np.ndarray, tau: float) -> np.ndarray:
-        """p over the database entries given the failed interactions ``videos``: the query is their
-        mean distance to each entry (one video: the paper's latest failed interaction)."""
-        d = distances(self.features(videos), self.database, self.distance).mean(axis=0, keepdims=True)
-        logits = -d / tau
+    def probs(self, videos: np.ndarray, tau: float, combine: str = "mean") -> np.ndarray:
+        """p over the database entries given the failed interactions ``videos`` (Q, T, H, W, 3).
+
+        ``combine="mean"``: the query is their mean distance to each entry (one video: the paper's
+        latest failed interaction). ``"posterior"``: every failure is evidence on θ, combined as a
+        product (:func:`posterior_probs`, the extension ``ours_posterior`` runs)."""
+        d = distances(self.features(videos), self.database, self.distance)
+        if combine == "posterior":
+            return posterior_probs(-d / tau, self.entry_hidden)
+        if combine != "mean":
+            raise ValueError(f"unknown combine {combine!r}: choose 'mean' or 'posterior'")
+        logits = -d.mean(axis=0) / tau
         p = np.exp(logits - logits.max())
-        return (p / p.sum())[0]
+        return p / p.sum()
 
     def nearest_layout(self, rows: list[int], first_frame: np.ndarray, mask: np.ndarray | None = None) -> list[int]:
         """For each object row, the training object with the same θ on the layout whose first frame is
@@ -135,13 +178,15 @@ class Retriever:
         return out
 
     def sample(self, videos: np.ndarray, n: int, tau: float, rng: np.random.Generator,
-               first_frame: np.ndarray | None = None, mask: np.ndarray | None = None) -> dict:
+               first_frame: np.ndarray | None = None, mask: np.ndarray | None = None,
+               combine: str = "mean") -> dict:
         """n sampled entries → their objects' state vectors (n, D), and for logging the entries' θ.
 
         With ``first_frame`` (the current scene), each sampled object is replaced by the same-θ training
         object of the nearest layout (:meth:`nearest_layout`; by object ``mask`` once layout masks are set).
+        ``combine``: how several query videos are combined (:meth:`probs`).
         """
-        p = self.probs(videos, tau)
+        p = self.probs(videos, tau, combine)
         entries = sample_entries(p[None], n, rng)[0]
         rows = [self.object_row[int(self.entry_object[i])] for i in entries]
         if first_frame is not None:

@@ -33,6 +33,8 @@ def test_variants_follow_the_spec_table():
     assert variant("ours_refine").belief == "refine" and variant("ours_no_retrieval").belief == "none"
     assert variant("ours_no_rejection").n == 1 and variant("attract", 3).select == "attract"
     assert variant("ours", 4).n == 4
+    assert (variant("ours_posterior").n, variant("ours_posterior").belief, variant("ours_posterior").select) == (
+        2, "posterior", "reject") and variant("ours_posterior").reads_interactions
     with pytest.raises(ValueError, match="unknown variant 'ourz'"):
         variant("ourz")
 
@@ -140,14 +142,15 @@ class _RecordingRetriever:
     """The real Retriever, keeping every sample it returned."""
 
     def __init__(self, retriever):
-        self.inner, self.samples = retriever, []
+        self.inner, self.samples, self.queries = retriever, [], []
 
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def sample(self, videos, n, tau, rng, first_frame=None, mask=None):
-        got = self.inner.sample(videos, n, tau, rng, first_frame, mask)
+    def sample(self, videos, n, tau, rng, first_frame=None, mask=None, combine="mean"):
+        got = self.inner.sample(videos, n, tau, rng, first_frame, mask, combine)
         self.samples.append(got)
+        self.queries.append((np.array(videos), combine))
         return got
 
 
@@ -189,8 +192,8 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
     p = EvaluateParams(max_attempts=6, refine_steps=2, match_layout=False)  # plain retrieval: states = entries
     refined = False
     try:
-        for name in ("ours", "ours_refine", "avdc"):
-            ctx.planner.calls.clear(), ctx.retriever.samples.clear(), kernel_calls.clear()
+        for name in ("ours", "ours_posterior", "ours_refine", "avdc"):
+            ctx.planner.calls.clear(), ctx.retriever.samples.clear(), ctx.retriever.queries.clear(), kernel_calls.clear()
             res = run_trial(ctx, variant(name), p, 200_000, "lift", record=True)
             att = res["attempts"]
             assert 1 <= len(att) <= 6 and res["replans"] == (len(att) - 1 if res["solved"] else 5)
@@ -211,9 +214,18 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
                     assert np.allclose(att[k]["reject_score"], score)
                     if not np.isclose(score.min(), score.max()):  # distinct candidates: the far one was kept
                         assert score[att[k]["picked"]] > score.min()
-            if name == "ours":
+            if name in ("ours", "ours_posterior"):
                 # every later plan is conditioned on exactly the embeddings retrieval returned
                 assert len(ctx.retriever.samples) == len(att) - 1
+                # ours queries with the latest failed interaction; ours_posterior with all of them, oldest
+                # first, the latest last (it splits each θ's mass over its entries)
+                queries = ctx.retriever.queries
+                for k, (videos, combine) in enumerate(queries, start=1):
+                    if name == "ours":
+                        assert len(videos) == 1 and combine == "mean"
+                    else:  # the k failures so far, oldest first: each query extends the one before
+                        assert len(videos) == k and combine == "posterior"
+                        assert k == 1 or np.array_equal(videos[:-1], queries[k - 2][0])
                 for k, got in enumerate(ctx.retriever.samples, start=1):
                     assert np.array_equal(ctx.planner.calls[k]["states"], got["states"])
                     rows = [ctx.retriever.object_row[int(ctx.retriever.entry_object[e])] for e in got["entries"]]
@@ -230,6 +242,13 @@ def test_one_trial_runs_the_loop_in_the_real_scene():
                 assert st.shape[0] == 2 and np.array_equal(st[0], st[1])
                 refined = True
         assert refined  # this seed's first attempt fails, so ours_refine refined at attempt 1
+        # a trial whose first attempts fail (this seed, lift): ours_posterior's query grows by each failure
+        ctx.retriever.queries.clear()
+        res = run_trial(ctx, variant("ours_posterior"), p, 200_003, "lift")
+        queries = ctx.retriever.queries
+        assert len(res["attempts"]) >= 3 and [len(v) for v, _ in queries] == list(range(1, len(res["attempts"])))
+        assert all(c == "posterior" for _, c in queries)
+        assert all(np.array_equal(queries[k][0][:-1], queries[k - 1][0]) for k in range(1, len(queries)))
         # the same trial (same first attempt) refining one draw per candidate instead
         ctx.planner.calls.clear()
         res = run_trial(ctx, variant("ours_refine"), p.model_copy(update={"refine_shared": False, "max_attempts": 2}),
@@ -387,8 +406,9 @@ def test_the_faster_trial_loop_gives_the_old_loops_guesses(task, load_script):
     ctx = _tiny_context(task)
     # the old loop predates match_layout and refine_shared (it refines one draw per candidate)
     p = EvaluateParams(max_attempts=4, refine_steps=2, match_layout=False, refine_shared=False)
-    # the old loop predates the policies and the -ISE variants' latent belief
-    variants = [variant(name) for name, (belief, select) in VARIANTS.items() if select != "policy" and belief != "latent"]
+    # the old loop predates the policies, the -ISE variants' latent belief and ours_posterior's
+    variants = [variant(name) for name, (belief, select) in VARIANTS.items()
+                if select != "policy" and belief not in ("latent", "posterior")]
     try:
         for seed in (200_000, 200_001):
             hidden = eval_hidden(task, seed)

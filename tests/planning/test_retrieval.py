@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ise.eval.metrics import retrieval_quality
-from ise.planning.retrieval import distances, retrieval_probs, sample_entries
+from ise.planning.retrieval import distances, posterior_probs, retrieval_probs, sample_entries
 
 
 def test_distances_match_definitions():
@@ -36,6 +36,47 @@ def test_sampling_follows_probs():
     idx = sample_entries(p, 4000, np.random.default_rng(0))
     assert idx.shape == (1, 4000) and not (idx == 2).any()
     assert abs((idx == 0).mean() - 0.8) < 0.03
+
+
+def test_posterior_with_one_failure_is_the_paper_formula():
+    rng = np.random.default_rng(0)
+    db, q = rng.standard_normal((12, 3)), rng.standard_normal((1, 3))
+    hidden = np.repeat(["-0.1", "0.0", "0.1"], 4)  # every θ holds as many entries
+    tau = 0.3
+    assert np.allclose(posterior_probs(-distances(q, db, "l2") / tau, hidden), retrieval_probs(q, db, tau, "l2")[0])
+
+
+def test_posterior_combines_the_failures_as_a_product_over_theta():
+    # θ a, b, c with two entries each; failure 1 fits a and b equally (c far), failure 2 fits b and c
+    hidden = np.array(["a", "a", "b", "b", "c", "c"])
+    d = np.array([[0.0, 0.0, 0.0, 0.0, 5.0, 5.0],
+                  [5.0, 5.0, 0.0, 1.0, 0.0, 0.0]])
+    tau = 1.0
+    p = posterior_probs(-d / tau, hidden)
+    lik = np.exp(-d / tau).reshape(2, 3, 2).mean(axis=2)  # (failure, θ): mean over θ's entries
+    post = lik.prod(axis=0) / lik.prod(axis=0).sum()
+    assert np.isclose(p.sum(), 1.0)
+    assert np.allclose([p[0:2].sum(), p[2:4].sum(), p[4:6].sum()], post)
+    assert post.argmax() == 1  # b, the only θ both failures fit
+    # within θ the latest failure splits the mass: b's first entry is nearer to failure 2
+    assert np.isclose(p[2] / p[3], np.exp(1.0))
+    # the latest failure alone (the paper's query) prefers c, which failure 1 ruled out
+    latest = posterior_probs(-d[1:] / tau, hidden)
+    assert latest[4:6].sum() > latest[2:4].sum() > 0.3
+
+
+def test_posterior_gives_every_theta_the_same_prior_and_survives_a_tiny_tau():
+    d = np.array([[0.0, 0.0, 0.0, 0.0, 0.0]])
+    # θ a has four entries, b one: equally near, so each θ gets half (the paper's formula gives a 4/5)
+    p = posterior_probs(-d, np.array(["a", "a", "a", "a", "b"]))
+    assert np.isclose(p[:4].sum(), 0.5) and np.isclose(p[4], 0.5)
+    # each failure favours another θ by distances that underflow exp at this τ: no nan, and the
+    # product settles on the θ with the smaller total distance
+    d = np.array([[0.0, 0.3], [0.5, 0.0]])
+    p = posterior_probs(-d / 1e-4, np.array(["a", "b"]))
+    assert np.isfinite(p).all() and np.isclose(p.sum(), 1.0) and p[1] > 0.999
+    with pytest.raises(ValueError, match="3 logits per failure for 2 entries"):
+        posterior_probs(np.zeros((1, 3)), np.array(["a", "b"]))
 
 
 def _emb(hidden_db, hidden_q, feats_db, feats_q):
