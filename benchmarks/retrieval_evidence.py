@@ -1,7 +1,8 @@
 """How well failed interactions place θ: one failure by feature choice, and several combined.
 
 Usage: python benchmarks/retrieval_evidence.py [--embeddings data/embeddings/pixels] [--params params.yaml]
-           [--tasks push_bar pick_bar slide_brick] [--out reports/bench/retrieval_evidence.json]
+           [--tasks push_bar pick_bar slide_brick] [--trials data/eval/<setting hash>]
+           [--out reports/bench/retrieval_evidence.json]
 
 Reads the encode stage's per-episode features (`data/embeddings/<encoder>/<task>.npz`); the queries are
 the held-out objects' failures (splits val and test), the database every training video, as the
@@ -15,6 +16,9 @@ Retrieval Module's. Per continuous task it prints and writes:
   the expected |θ − true θ| under p (the Retrieval Module's τ) and the mass within half a grid step,
   for the paper's query (the latest failure: ``latest``) and for every failure so far
   (``posterior``: :func:`ise.planning.retrieval.posterior_probs`, variant ``ours_posterior``).
+- ``trials`` (with ``--trials``, an evaluate stage's finished trials): per retrieving variant, over its
+  attempts after the first, |retrieved θ − true θ| of the candidate it executed and of the best of its
+  candidates (median, and the share within half a grid step).
 """
 
 from __future__ import annotations
@@ -96,11 +100,32 @@ def task_evidence(emb: dict, tau: float, half_step: float) -> dict:
         "nearest_with_share_of_failures": kept, "combined": combined, "tau": tau, "half_grid_step": half_step}
 
 
+def trial_retrievals(trials: Path, task: str, half_step: float) -> dict:
+    """Per variant whose attempts record ``retrieved_hidden``: the executed and the best candidate's θ error."""
+    out = {}
+    for path in sorted(trials.glob(f"*/{task}.jsonl")):
+        picked, best = [], []
+        for line in path.read_text().splitlines():
+            trial = json.loads(line)
+            for a in trial["attempts"]:
+                if "retrieved_hidden" in a:
+                    err = np.abs(np.asarray(a["retrieved_hidden"], float) - float(trial["hidden"]))
+                    picked.append(err[a["picked"]])
+                    best.append(err.min())
+        if picked:
+            out[path.parent.name] = {"n_attempts": len(picked), "picked_median": float(np.median(picked)),
+                                     "picked_within_half_step": float(np.mean(np.asarray(picked) <= half_step + 1e-9)),
+                                     "best_median": float(np.median(best)),
+                                     "best_within_half_step": float(np.mean(np.asarray(best) <= half_step + 1e-9))}
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--embeddings", type=Path, default=ROOT / "data/embeddings/pixels")
     parser.add_argument("--params", default=str(ROOT / "params.yaml"))
     parser.add_argument("--tasks", nargs="+", default=["push_bar", "pick_bar", "slide_brick"])
+    parser.add_argument("--trials", type=Path, default=None, help="an evaluate setting's trials (data/eval/<hash>)")
     parser.add_argument("--out", type=Path, default=ROOT / "reports/bench/retrieval_evidence.json")
     args = parser.parse_args(argv)
     tau = load_section(args.params, "evaluate").tau
@@ -120,6 +145,13 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {name}: expected θ error after k failures (τ {tau}): "
                   + ", ".join(f"k={k} {c['expected_error']:.3f} (within ½ step {c['mass_within_half_step']:.2f}, "
                               f"n {c['n_objects']})" for k, c in cells.items()))
+        if args.trials is not None:
+            res["trials"] = trial_retrievals(args.trials, task, res["half_grid_step"])
+            out["trials"] = str(args.trials)
+            for name, r in res["trials"].items():
+                print(f"  {name} in {args.trials.name}: retrieved θ error of the executed candidate median "
+                      f"{r['picked_median']:.3f} (within ½ step {r['picked_within_half_step']:.2f}), of the best "
+                      f"{r['best_median']:.3f} ({r['best_within_half_step']:.2f}); {r['n_attempts']} attempts")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
     print(f"wrote {args.out}")
