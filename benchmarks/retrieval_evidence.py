@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ise.data.embeddings import load_embeddings  # noqa: E402
-from ise.distances import distances  # noqa: E402
+from ise.distances import distances, retrieval_probs  # noqa: E402
 from ise.envs.spec import get_spec  # noqa: E402
 from ise.params import load_section  # noqa: E402
 from ise.planning.retrieval import posterior_probs  # noqa: E402
@@ -77,17 +77,17 @@ def task_evidence(emb: dict, tau: float, half_step: float) -> dict:
         kept[str(share)] = float(np.mean(errs))
 
     database, labels = features["stage pca"][train], hidden[train]
-    grid = np.unique(labels)
+    grid, label_text = np.unique(labels), labels.astype(str)
     combined: dict = {}
     objects = np.asarray(emb["object_id"])
     for obj in np.unique(objects[query]):
         rows = np.nonzero(query & (objects == obj))[0]
-        logits = -distances(features["stage pca"][rows], database, "l2") / tau
+        queries = features["stage pca"][rows]
+        logits = -distances(queries, database, "l2") / tau
         err = np.abs(grid - hidden[rows[0]])
         for k in range(1, len(rows) + 1):
-            for name, lg in (("latest", logits[k - 1:k]), ("posterior", logits[:k])):
-                p = posterior_probs(lg, labels.astype(str)) if name == "posterior" else np.exp(lg[0] - lg[0].max())
-                p = p / p.sum()
+            for name, p in (("latest", retrieval_probs(queries[k - 1:k], database, tau, "l2")[0]),
+                            ("posterior", posterior_probs(logits[:k], label_text))):
                 per_theta = np.array([p[labels == g].sum() for g in grid])
                 cell = combined.setdefault(name, {}).setdefault(str(k), {"expected_error": [], "mass_within_half_step": []})
                 cell["expected_error"].append(float(per_theta @ err))
