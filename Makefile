@@ -26,7 +26,7 @@ VENV_PATH := PATH="$(CURDIR)/$(VENV)/bin:$$PATH"
 
 EGL_APT := apt-get update && apt-get install -y libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libglvnd0 libopengl0
 
-.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans noisy-backgrounds door latent test bench ui clean
+.PHONY: help venv check-egl repro data-scale triple-faucet appearance-replans noisy-backgrounds door latent power test bench ui clean
 
 help:
 	@echo "make repro      set up .venv, check EGL rendering, run 'dvc repro' on params.yaml"
@@ -35,6 +35,7 @@ help:
 	@echo "make appearance-replans  ours vs avdc replanning on an unseen object appearance (experiments/appearance/dvc.yaml), then the report"
 	@echo "make noisy-backgrounds  replanning on noisy backgrounds by rejection distance (experiments/noisy/dvc.yaml), then the report"
 	@echo "make latent         the latent-context baselines HiP-MDP / PEARL, -AC and -ISE (experiments/latent/dvc.yaml), then the report"
+	@echo "make power          Table 1's pairs at a larger T on fresh seeds, push bar by default (experiments/power/dvc.yaml), then the report"
 	@echo "make door           the push-or-pull door: videos, Action Module, joint model, replanning (experiments/door/dvc.yaml)"
 	@echo "make test       set up .venv, check EGL rendering, run pytest (PYTEST_ARGS='-m \"not slow\"' ...)"
 	@echo "make venv       create .venv (Python 3.11) and install the package with its test extra"
@@ -109,6 +110,12 @@ door: venv check-egl
 # (paired with the evaluate stage's ours), then the report (its appendix key `latent_context`).
 latent: venv check-egl
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/latent/dvc.yaml
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
+
+# Table 1's pairs at a larger T on fresh seeds (params power): their own pipeline, downstream of the default
+# one (its model, and Table 1's records beside), then the report (its appendix key `power`).
+power: venv check-egl
+	$(VENV_PATH) "$(VENV)/bin/dvc" repro experiments/power/dvc.yaml
 	$(VENV_PATH) "$(VENV)/bin/dvc" repro --force --single-item report
 
 # pytest's own exit code is make's: 1 on failures, 5 when no test was collected.

@@ -217,6 +217,15 @@ latent:                 # the latent-context baselines (issue 25): their own pip
   gif_trials: 1
   mlflow_experiment: latent
 
+power:                  # Table 1's pairs again at a larger T on fresh seeds: its own pipeline (experiments/power/dvc.yaml), run by `make power`
+  variants: [avdc, ours, ours_posterior]
+  tasks: [push_bar]     # the one task whose avdc - ours Table 1 (T = 30) does not separate
+  n_trials: 100         # T per (variant, task): ~80 % power for a paired difference of 1.5 replans at Table 1's s.d. (5.4)
+  seed_start: 800000    # trial seeds, disjoint from Table 1's (evaluate.seed_start) and every other stage's
+  pairs: [[avdc, ours], [avdc, ours_posterior], [ours_posterior, ours]]
+  gif_trials: 0
+  mlflow_experiment: power
+
 appearance:             # retrieval under an unseen object appearance (issue 23): Random / ISE-Seen / ISE-Unseen
   n_trials: 200         # fresh scenes per task, each a seen and an unseen query (same seed, θ, guess)
   seed_start: 400000    # scene seeds (disjoint from collection, calibration, evaluation and conditioning)

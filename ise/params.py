@@ -812,6 +812,43 @@ class LatentParams(SectionModel):
         return [a for a in LATENT_VARIANTS if a in need]
 
 
+@section("power")
+class PowerParams(SectionModel):
+    """Table 1's paired differences again at a larger T, on fresh seeds: a pipeline of its own
+    (`experiments/power/dvc.yaml`, `make power`), not part of the default `dvc repro`. Its `power` stage runs
+    `variants` on `tasks` at `n_trials` trials each, from `seed_start` (disjoint from Table 1's), with the
+    default model and every other `evaluate` setting, and writes the paired differences `pairs`
+    (`reports/power/summary.json`); the report adds them to `reports/tables/appendix.*` where they exist.
+    Table 1 itself is unchanged: this is a second, independent measurement of the same pairs."""
+
+    variants: list[Variant] = Field(default_factory=lambda: ["avdc", "ours", "ours_posterior"], min_length=2)
+    """Variants evaluated (each pair's two must be among them)."""
+    tasks: list[Task] = Field(default_factory=lambda: ["push_bar"], min_length=1)
+    """Tasks (default: push bar, the one task whose avdc − ours Table 1 does not separate at T = 30)."""
+    n_trials: int = Field(100, ge=2)
+    """T per (variant, task): at Table 1's paired s.d. on push bar (5.4 replans), 100 trials separate a
+    difference of 1.5 replans at 2 s.e. with ≈ 80 % power (30 trials: ≈ 30 %)."""
+    seed_start: int = Field(800_000, ge=0)
+    """First trial seed (trial i: seed_start + i, its θ drawn from it as Table 1's are; disjoint from
+    collection, calibration, evaluation, conditioning and the other appendix experiments' seeds)."""
+    pairs: list[tuple[Variant, Variant]] = Field(
+        default_factory=lambda: [("avdc", "ours"), ("avdc", "ours_posterior"), ("ours_posterior", "ours")],
+        min_length=1)
+    """Paired differences a − b of replans per task (same seeds and θ), separated at 2 s.e."""
+    gif_trials: int = Field(0, ge=0)
+    """Trials per (variant, task) with GIFs in MLflow."""
+    mlflow_experiment: str = Field("power", min_length=1)
+    """MLflow experiment of its evaluation runs (tagged `sweep` = power)."""
+
+    @model_validator(mode="after")
+    def _pairs_among_variants(self) -> "PowerParams":
+        missing = sorted({v for pair in self.pairs for v in pair} - set(self.variants))
+        if missing:
+            raise ValueError(f"power.pairs name {missing}, which power.variants {self.variants} lacks: add them "
+                             "to power.variants or remove those pairs")
+        return self
+
+
 @section("appearance")
 class AppearanceParams(SectionModel):
     """Retrieval under an unseen object appearance (issue 23; the paper's appendix table Random /

@@ -26,9 +26,10 @@ appearance-replans`: experiments/appearance/dvc.yaml; `--noisy-backgrounds`, rep
 backgrounds by rejection distance, written by `make noisy-backgrounds`: experiments/noisy/dvc.yaml; `--door`,
 the push-or-pull door's replanning after an initial failure, written by `make door`: experiments/door/dvc.yaml;
 `--latent`, the latent-context baselines' records, written by `make latent`: experiments/latent/dvc.yaml;
+`--power`, Table 1's pairs at a larger T on fresh seeds, written by `make power`: experiments/power/dvc.yaml;
 all read likewise) give `<out>/appendix.md` and `<out>/appendix.json` (keys `latent_context`, `appearance`,
 `triple_faucet`, `appearance_replans`, `noisy_backgrounds` with `noisy_backgrounds_claims`, `door` with
-`door_claims`).
+`door_claims`, `power`).
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the door's replanning summary (`make door`; absent: 'not run')")
     parser.add_argument("--latent", default="reports/latent/eval",
                         help="the latent-context pipeline's records (`make latent`; absent: from --eval, else 'not run')")
+    parser.add_argument("--power", default="reports/power/summary.json",
+                        help="the larger-T pairs' summary (`make power`; absent: 'not run')")
     parser.add_argument("--figures", default="reports/figures")
     parser.add_argument("--out", default="reports/tables")
     args = parser.parse_args(argv)
@@ -120,7 +123,8 @@ def main(argv: list[str] | None = None) -> None:
             if cell["status"] != "ok":
                 log.warning("sweep %s point %s: %s", name, label, cell["status"])
     write_appendix(out, Path(args.appearance), Path(args.triple_faucet), Path(args.eval), tasks,
-                   Path(args.appearance_replans), Path(args.noisy_backgrounds), Path(args.door), Path(args.latent))
+                   Path(args.appearance_replans), Path(args.noisy_backgrounds), Path(args.door), Path(args.latent),
+                   Path(args.power))
     _log_run(sweeps.mlflow_experiment, [out / "ablations.md", out / "ablations.json", out / "main.md", figure,
                                         out / "appendix.md", out / "appendix.json"])
     print(tables.main_markdown(summary), flush=True)  # Table 1 with T and the paired differences
@@ -151,7 +155,7 @@ def latent_stale(latent: dict[str, dict[str, dict]], ours: dict[str, dict]) -> l
 def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: Path, eval_dir: Path | None = None,
                    tasks=TASKS, appearance_replans_summary: Path | None = None,
                    noisy_backgrounds_summary: Path | None = None, door_summary: Path | None = None,
-                   latent_dir: Path | None = None) -> None:
+                   latent_dir: Path | None = None, power_summary: Path | None = None) -> None:
     """``<out>/appendix.md`` and ``appendix.json``: the appendix experiments whose results exist (the
     latent-context rows from ``latent_dir``, `make latent`'s records, where present, else ``eval_dir``'s)."""
     md, data = ["# Appendix experiments", ""], {}
@@ -218,6 +222,20 @@ def write_appendix(out: Path, appearance_summary: Path, triple_faucet_summary: P
         else:
             log.warning("%s not found: no door table (run `make door`)", door_summary)
             md.append(f"The push-or-pull door: not run ({door_summary} absent: `make door`).\n")
+    if power_summary is not None:  # read, not a declared dep: its pipeline is not the default one
+        if power_summary.exists():
+            summary = json.loads(power_summary.read_text())
+            md.append(tables.power_markdown(summary))
+            stale = [] if eval_dir is None else calibration_stale(power_summary.parent / "eval", eval_dir,
+                                                                  summary["variants"], summary["tasks"])
+            if stale:
+                log.warning("power: %s decoded with another action calibration", ", ".join(stale))
+                md.append(f"**Stale**: {', '.join(stale)} were decoded with another action calibration than the "
+                          "evaluate stage's (ise/action/calibration.json changed since): rerun `make power`.\n")
+            data["power"] = {**summary, "stale": stale}
+        else:
+            log.warning("%s not found: no larger-T pairs (run `make power`)", power_summary)
+            md.append(f"Table 1's pairs at a larger T: not run ({power_summary} absent: `make power`).\n")
     if triple_faucet_summary.exists():  # read, not a declared dep: its pipeline is not the default one
         summary = json.loads(triple_faucet_summary.read_text())
         md.append(tables.triple_faucet_markdown(summary))

@@ -69,9 +69,11 @@ def _script(stage: str) -> str:
 
 
 PIPELINES = ("dvc.yaml", "experiments/data_scale/dvc.yaml", "experiments/triple_faucet/dvc.yaml", "experiments/door/dvc.yaml",
-             "experiments/appearance/dvc.yaml", "experiments/noisy/dvc.yaml", "experiments/latent/dvc.yaml")
+             "experiments/appearance/dvc.yaml", "experiments/noisy/dvc.yaml", "experiments/latent/dvc.yaml",
+             "experiments/power/dvc.yaml")
 """The default pipeline, the data-scale ablation's, the triple faucet's, the door's, the unseen-appearance
-replans', the noisy backgrounds' and the latent-context baselines' (their stages run from the repository root)."""
+replans', the noisy backgrounds', the latent-context baselines' and the larger-T pairs' (their stages run from
+the repository root)."""
 
 
 def _stages(file: str = "dvc.yaml") -> dict:

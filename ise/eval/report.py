@@ -337,3 +337,29 @@ def noisy_backgrounds_summary(rows: dict[str, dict[str, dict] | str], beside: di
             if d != "none":
                 out["minus_none"][d] = {t: _pair(r[t], run["none"][t], f"{d} and no rejection on {t}") for t in tasks}
     return out
+
+
+def power_summary(results: dict[str, dict[str, dict]], variants: Sequence[str], tasks: Sequence[str],
+                  pairs: Sequence[Sequence[str]], seed_start: int, table1: dict[str, dict[str, dict]] | None = None) -> dict:
+    """``reports/power/summary.json`` (the `power` stage, `make power`): per variant and task the replans
+    (mean ± s.e., T, success rate) of the fresh-seed trials, per pair a − b the paired difference per task
+    (:func:`ise.eval.metrics.paired_difference`), and beside it the same pair on Table 1's trials where
+    ``table1`` (the evaluate stage's records) has both: two independent measurements, not pooled.
+
+    Raises:
+        ValueError: a variant or task has no record, or a pair's two records ran different seeds.
+    """
+    missing = [f"{v}/{t}" for v in variants for t in tasks if t not in results.get(v, {})]
+    if missing:
+        raise ValueError(f"power: no records for {', '.join(missing)}")
+    cells = {v: {t: _cell(results[v][t], len(results[v][t]["replans"])) for t in tasks} for v in variants}
+    out: dict = {"seed_start": int(seed_start), "tasks": list(tasks), "variants": list(variants), "cells": cells,
+                 "pairs": {}, "table1_pairs": {}}
+    for a, b in pairs:
+        name = f"{a} - {b}"
+        out["pairs"][name] = {t: _pair(results[a][t], results[b][t], f"power: {a} and {b} on {t}") for t in tasks}
+        if table1:
+            have = {t: d for t, d in paired(table1, a, b, tasks).items() if d is not None}
+            if have:
+                out["table1_pairs"][name] = have
+    return out

@@ -538,3 +538,35 @@ def door_markdown(t: dict) -> str:
     lines.append(f"Attempt 0 (the shared null-embedding plan) succeeded in {f['success']:.2f} ± {f['sem']:.2f} of "
                  f"{t['n_scenes']} scenes; ours replans with n = {t['n_candidates']} candidates.")
     return "\n".join(lines) + "\n"
+
+
+def power_markdown(summary: dict) -> str:
+    """The appendix's larger-T table (`make power`): replans on fresh seeds, and each pair a − b paired,
+    beside the same pair on Table 1's trials."""
+    tasks = summary["tasks"]
+    n = {summary["cells"][v][t]["n_trials"] for v in summary["variants"] for t in tasks}
+    lines = ["## Table 1's pairs at a larger T, on fresh seeds", "",
+             f"Replans until success (mean ± s.e.; success rate in brackets), T = {', '.join(map(str, sorted(n)))} "
+             f"per cell on seeds from {summary['seed_start']} (disjoint from Table 1's), every other setting as "
+             "the evaluate stage's. Pairs: a − b over the same seeds and θ, ± s.e. (n+ / n− / ties), beside the "
+             "same pair on Table 1's trials: two independent measurements, not pooled.", "",
+             "| method | " + " | ".join(tasks) + " |", "|---|" + "---|" * len(tasks)]
+    for v in summary["variants"]:
+        cells = [f"{c[REPLANS_MEAN]:.2f} ± {c[REPLANS_SEM]:.2f} ({c[SUCCESS_RATE]:.0%})"
+                 for c in (summary["cells"][v][t] for t in tasks)]
+        lines.append(f"| {v} | " + " | ".join(cells) + " |")
+
+    def fmt(d: dict | None) -> str:
+        if d is None:
+            return MISSING
+        return (f"{d['mean']:+.2f} ± {d['sem']:.2f}{' *' if d['separated'] else ''} "
+                f"({d['n_pos']}+ {d['n_neg']}− {d['n_zero']}=; T = {d['n']})")
+
+    for name, per_task in summary["pairs"].items():
+        lines.append(f"| {name.replace(' - ', ' − ')} | " + " | ".join(fmt(per_task[t]) for t in tasks) + " |")
+        t1 = summary["table1_pairs"].get(name, {})
+        if t1:
+            lines.append(f"| {name.replace(' - ', ' − ')}, Table 1's trials | "
+                         + " | ".join(fmt(t1.get(t)) for t in tasks) + " |")
+    lines += ["", "\\* separated from 0 at 2 s.e.", ""]
+    return "\n".join(lines)
