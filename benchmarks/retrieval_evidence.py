@@ -113,10 +113,11 @@ def trial_retrievals(trials: Path, task: str, half_step: float) -> dict:
                     picked.append(err[a["picked"]])
                     best.append(err.min())
         if picked:
+            picked, best = np.asarray(picked), np.asarray(best)
             out[path.parent.name] = {"n_attempts": len(picked), "picked_median": float(np.median(picked)),
-                                     "picked_within_half_step": float(np.mean(np.asarray(picked) <= half_step + 1e-9)),
+                                     "picked_within_half_step": float(np.mean(picked <= half_step + 1e-9)),
                                      "best_median": float(np.median(best)),
-                                     "best_within_half_step": float(np.mean(np.asarray(best) <= half_step + 1e-9))}
+                                     "best_within_half_step": float(np.mean(best <= half_step + 1e-9))}
     return out
 
 

@@ -357,9 +357,8 @@ def power_summary(results: dict[str, dict[str, dict]], variants: Sequence[str], 
                  "pairs": {}, "table1_pairs": {}}
     for a, b in pairs:
         name = f"{a} - {b}"
-        out["pairs"][name] = {t: _pair(results[a][t], results[b][t], f"power: {a} and {b} on {t}") for t in tasks}
-        if table1:
-            have = {t: d for t, d in paired(table1, a, b, tasks).items() if d is not None}
-            if have:
-                out["table1_pairs"][name] = have
+        out["pairs"][name] = paired(results, a, b, tasks)
+        have = {t: d for t, d in paired(table1 or {}, a, b, tasks).items() if d is not None}
+        if have:
+            out["table1_pairs"][name] = have
     return out

@@ -563,10 +563,10 @@ def power_markdown(summary: dict) -> str:
                 f"({d['n_pos']}+ {d['n_neg']}− {d['n_zero']}=; T = {d['n']})")
 
     for name, per_task in summary["pairs"].items():
-        lines.append(f"| {name.replace(' - ', ' − ')} | " + " | ".join(fmt(per_task[t]) for t in tasks) + " |")
+        label = name.replace(" - ", " − ")
+        lines.append(f"| {label} | " + " | ".join(fmt(per_task[t]) for t in tasks) + " |")
         t1 = summary["table1_pairs"].get(name, {})
         if t1:
-            lines.append(f"| {name.replace(' - ', ' − ')}, Table 1's trials | "
-                         + " | ".join(fmt(t1.get(t)) for t in tasks) + " |")
+            lines.append(f"| {label}, Table 1's trials | " + " | ".join(fmt(t1.get(t)) for t in tasks) + " |")
     lines += ["", "\\* separated from 0 at 2 s.e.", ""]
     return "\n".join(lines)

@@ -30,7 +30,7 @@ def test_pairs_are_paired_per_seed_and_table1_is_beside_not_pooled():
     d = s["pairs"]["avdc - ours"]["push_bar"]
     # differences 4, 0, 3, 5, 4, 0: mean 8 / 3, two ties
     assert d["mean"] == pytest.approx(8 / 3) and (d["n_pos"], d["n_neg"], d["n_zero"], d["n"]) == (4, 0, 2, 6)
-    assert d["separated"] == (d["mean"] > 2 * d["sem"])
+    assert d["separated"] and d["sem"] == pytest.approx(0.8819, abs=1e-4)  # sd 2.160 / √6
     t1 = s["table1_pairs"]["avdc - ours"]["push_bar"]
     assert t1["mean"] == pytest.approx(-0.5) and t1["n"] == 2  # Table 1's own trials, not the fresh ones
     assert s["cells"]["avdc"]["push_bar"]["success_rate"] == pytest.approx(4 / 6)
